@@ -1,0 +1,136 @@
+"""Joint-space planner: IK of the Cartesian interpolation points, then a quintic spline (eqs. 28-33).
+
+The interpolation points of a :class:`~components.cartesian.CartesianPlan` are
+mapped through inverse kinematics to joint samples theta_k (rad) at times t_k (s)
+and interpolated by a quintic spline with knots at the samples, so that joint
+velocity, acceleration and jerk are continuous. With uniform samples this is the
+paper's uniform quintic B-spline (eq. 33, solved by
+``scipy.interpolate.make_interp_spline``, a banded solve linear in the number of
+samples). End conditions:
+
+* ``"rest"`` (default): 1st and 2nd derivative zero at both ends, so the robot
+  starts and stops at rest;
+* ``"paper"``: eq. 32, 2nd and 3rd derivative zero at both ends.
+"""
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import numpy as np
+from math import factorial
+
+from scipy.interpolate import BSpline, make_interp_spline
+
+from .cartesian import CartesianPlan
+from .kinematics import WorkspaceError, inverse_kinematics
+from .parameters import ParameterError, RobotParameters
+
+END_CONDITIONS = {"rest": (1, 2), "paper": (2, 3)}
+"""End condition name -> the two derivative orders set to zero at both ends."""
+
+
+def ik_samples(params: RobotParameters, points) -> np.ndarray:
+    """Joint angles (rad) of Cartesian points (m), shape (M, 3); WorkspaceError names the sample."""
+    try:
+        return inverse_kinematics(params, points)
+    except WorkspaceError as exc:
+        raise WorkspaceError(f"interpolation {exc}", exc.point, exc.index) from None
+
+
+def quintic_spline(times, samples, ends: str = "rest") -> BSpline:
+    """Interpolating quintic spline through (times s, samples (M, 3)) with the given end conditions."""
+    if ends not in END_CONDITIONS:
+        raise ParameterError(f"ends={ends!r} is not one of {sorted(END_CONDITIONS)}")
+    times = np.asarray(times, dtype=float)
+    if len(times) < 2 or np.any(np.diff(times) <= 0.0):
+        raise ParameterError("spline sample times must be at least 2 and strictly increasing")
+    samples = np.asarray(samples, float)
+    zero = np.zeros(samples.shape[1:])
+    side = [(order, zero) for order in END_CONDITIONS[ends]]
+    return make_interp_spline(times, samples, k=5, bc_type=(side, side))
+
+
+@dataclass(frozen=True)
+class JointPlan:
+    """Quintic joint-space plan theta(t) (rad), evaluated at any time t (s).
+
+    Holds still (zero rates) before the first and after the last sample. Build
+    with :meth:`from_cartesian` or :meth:`from_samples`.
+    """
+
+    times: np.ndarray     #: (M,) sample times, s
+    samples: np.ndarray   #: (M, 3) joint samples, rad
+    ends: str             #: end condition, "rest" or "paper"
+    spline: BSpline       #: the spline theta(t), rad
+    _breaks: tuple        #: interval start times, s (plain floats, for bisect)
+    _coef: np.ndarray     #: (intervals, 4, 6, 3): derivative order, power (ascending), joint
+
+    @classmethod
+    def from_samples(cls, times, samples, ends: str = "rest") -> "JointPlan":
+        """Interpolate joint samples (rad) at times (s)."""
+        spline = quintic_spline(times, samples, ends)
+        breaks = np.unique(spline.t[5:-5])
+        starts, mids = breaks[:-1], 0.5 * (breaks[:-1] + breaks[1:])
+        # Taylor coefficients on each interval; the 5th derivative is constant inside it
+        asc = np.stack([spline(starts, nu=k) / factorial(k) for k in range(5)]
+                       + [spline(mids, nu=5) / 120.0], axis=1)          # (intervals, 6, 3)
+        coef = np.zeros((len(starts), 4, 6, 3))
+        coef[:, 0] = asc
+        for order in range(1, 4):
+            coef[:, order, :5] = coef[:, order - 1, 1:] * np.arange(1, 6)[None, :, None]
+        return cls(np.asarray(times, float), np.asarray(samples, float), ends, spline,
+                   tuple(float(v) for v in starts), coef)
+
+    @classmethod
+    def from_cartesian(cls, params: RobotParameters, plan: CartesianPlan, samples_per_segment: int,
+                       ends: str = "rest") -> "JointPlan":
+        """IK of the plan's n interpolation points per segment, then the quintic spline (eqs. 28-33)."""
+        times, points, _ = plan.interpolation_points(samples_per_segment)
+        return cls.from_samples(times, ik_samples(params, points), ends)
+
+    @property
+    def t_start(self) -> float:
+        return float(self.times[0])
+
+    @property
+    def t_end(self) -> float:
+        return float(self.times[-1])
+
+    def evaluate(self, t: float):
+        """theta (rad), thetadot (rad/s), thetaddot (rad/s^2), jerk (rad/s^3) at t (s), each (3,)."""
+        if t <= self.times[0] or t >= self.times[-1]:
+            theta = self.samples[0] if t <= self.times[0] else self.samples[-1]
+            # outside the plan the robot holds still at the end sample
+            return theta.copy(), np.zeros(3), np.zeros(3), np.zeros(3)
+        i = bisect.bisect_right(self._breaks, t) - 1
+        dt = t - self._breaks[i]
+        powers = np.array([1.0, dt, dt * dt, dt ** 3, dt ** 4, dt ** 5])
+        out = powers @ self._coef[i]                  # (4, 3)
+        return out[0], out[1], out[2], out[3]
+
+    def derivatives(self, times, order: int = 0) -> np.ndarray:
+        """The order-th derivative of theta at an array of times (inside the plan), (len, 3)."""
+        return self.spline(np.asarray(times, float), nu=order)
+
+
+def path_deviation(params: RobotParameters, plan: JointPlan, waypoints, samples_per_interval: int = 20) -> float:
+    """Largest distance (m) of the smoothed platform path FK(theta(t)) from the straight segments.
+
+    The path is sampled ``samples_per_interval`` times per spline interval; each
+    point is compared with the nearest of the polyline's segments.
+    """
+    from .kinematics import forward_kinematics
+
+    t = np.linspace(plan.t_start, plan.t_end, samples_per_interval * (len(plan.times) - 1) + 1)
+    p = forward_kinematics(params, plan.derivatives(t))
+    return float(np.max(distance_to_polyline(p, waypoints)))
+
+
+def distance_to_polyline(points, waypoints) -> np.ndarray:
+    """Distance (m) of each point (M, 3) to the nearest segment of the polyline (N, 3)."""
+    pts = np.asarray(points, float)[:, None, :]
+    a = np.asarray(waypoints, float)[:-1][None]
+    ab = np.diff(np.asarray(waypoints, float), axis=0)[None]
+    u = np.clip(np.sum((pts - a) * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
+    return np.min(np.linalg.norm(pts - (a + u[..., None] * ab), axis=-1), axis=1)
