@@ -151,3 +151,13 @@ def _solve3(m, r):
     x1 = (r[0] * B + r[1] * (a * k - c * g) + r[2] * (c * d - a * f)) / det
     x2 = (r[0] * C + r[1] * (b * g - a * h) + r[2] * (a * e - b * d)) / det
     return [x0, x1, x2]
+
+
+def state_derivative(params: RobotParameters, state, tau):
+    """d/dt (theta, omega) = (omega, thetaddot) with the numpy reference model (for solve_ivp)."""
+    import numpy as np
+
+    from .dynamics import forward_dynamics
+
+    state = np.asarray(state, dtype=float)
+    return np.concatenate((state[3:], forward_dynamics(params, state[:3], state[3:], tau)))
