@@ -1,0 +1,109 @@
+"""DeltaController.fmu: the discrete joint PID of components.pid with direct feedthrough.
+
+tau at a communication point depends on the inputs set at that point: the master
+sets theta_ref, theta, tau_ff at t_k and reads tau_k; doStep(t_k, h) then commits
+the PID state (integrator, last error). A doStep whose size differs from the
+``sample_time`` parameter is refused: the discrete gains are only valid at h.
+"""
+import math
+
+from pythonfmu import Fmi2Causality, Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+from components.pid import PAPER_KD, PAPER_KI, PAPER_KP, PIDGains, PIDState, pid_step
+from delta_fmi_support import check_finite, fail, finish_model_description, register_parameter, register_vector
+
+
+class DeltaController(Fmi2Slave):
+    author = "delta-cosim"
+    description = "Discrete per-joint PID on e = theta_ref - theta, plus feedforward torque"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.Kp, self.Ki, self.Kd = list(PAPER_KP), list(PAPER_KI), list(PAPER_KD)
+        register_vector(self, "Kp", Fmi2Causality.parameter, "proportional gain of joint", "N*m/rad")
+        register_vector(self, "Ki", Fmi2Causality.parameter, "integral gain of joint", "N*m/(rad*s)")
+        register_vector(self, "Kd", Fmi2Causality.parameter, "derivative gain of joint", "N*m*s/rad")
+        self.sample_time = 5e-4
+        self.derivative_filter = 0.0
+        self.torque_limit = 1e30
+        register_parameter(self, "sample_time", "PID sample time h; every doStep must have this size", "s")
+        register_parameter(self, "derivative_filter", "derivative filter time constant Tf (0: none)", "s")
+        register_parameter(self, "torque_limit", "torque limit per joint with anti-windup (1e30: none)", "N*m")
+        self.theta_ref = [0.0, 0.0, 0.0]
+        self.theta = [0.0, 0.0, 0.0]
+        self.tau_ff = [0.0, 0.0, 0.0]
+        self.tau = [0.0, 0.0, 0.0]
+        for name, what, unit in (("theta_ref", "reference angle of joint", "rad"), ("theta", "angle of joint", "rad"),
+                                 ("tau_ff", "feedforward torque of joint", "N*m")):
+            vec = register_vector(self, name, Fmi2Causality.input, what, unit)
+            for var in list(self.vars.values())[-3:]:
+                var.setter = self._input_setter(vec, var.setter)
+        tau = register_vector(self, "tau", Fmi2Causality.output, "commanded torque of joint", "N*m")
+        for i, var in enumerate(list(self.vars.values())[-3:]):
+            var.getter = lambda i=i: self._output()[i]
+        self._tau_out = tau
+        self._gains = None
+        self._state = PIDState()
+        self._next = None
+        self._time = 0.0
+
+    def _input_setter(self, vec, setter):
+        def set_and_invalidate(value):
+            setter(value)
+            self._next = None
+        return set_and_invalidate
+
+    def to_xml(self, model_options=dict()):
+        deps = {f"tau[{i}]": (f"theta_ref[{i}]", f"theta[{i}]", f"tau_ff[{i}]") for i in (1, 2, 3)}
+        return finish_model_description(super().to_xml(model_options), deps)
+
+    def setup_experiment(self, start_time, *args):
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            limit = math.inf if self.torque_limit >= 1e30 else float(self.torque_limit)
+            self._gains = PIDGains(tuple(self.Kp), tuple(self.Ki), tuple(self.Kd), float(self.sample_time),
+                                   float(self.derivative_filter), limit)
+        except Exception as exc:
+            fail(self, "has invalid parameters", exc, self._time)
+
+    def _output(self):
+        if self._gains is None:  # before initialisation ends: the start value
+            return self._tau_out
+        if self._next is None:
+            error = [self.theta_ref[j] - self.theta[j] for j in range(3)]
+            self._next = pid_step(self._gains, self._state, error, self.tau_ff)
+            self._tau_out[:] = self._next[0]
+        return self._tau_out
+
+    def do_step(self, current_time, step_size):
+        h = self._gains.sample_time
+        if abs(step_size - h) > 1e-9 * h:
+            self.log(f"DeltaController '{self.instance_name}': doStep of {step_size!r} s at t = {current_time:.6g} s "
+                     f"differs from sample_time = {h!r} s; set sample_time to the communication step",
+                     Fmi2Status.error)
+            return False
+        inputs = [(f"{n}[{j + 1}]", getattr(self, n)[j]) for n in ("theta_ref", "theta", "tau_ff") for j in range(3)]
+        if not check_finite(self, inputs, current_time):
+            return False
+        self._output()
+        self._state = self._next[1]
+        self._next = None
+        self._time = current_time + step_size
+        return True
+
+    def _get_fmu_state(self):
+        s = self._state
+        return {"time": self._time, "integral": list(s.integral), "previous_error": list(s.previous_error),
+                "derivative": list(s.derivative), "started": s.started,
+                "inputs": [list(self.theta_ref), list(self.theta), list(self.tau_ff)]}
+
+    def _set_fmu_state(self, state):
+        self._time = state["time"]
+        self._state = PIDState(tuple(state["integral"]), tuple(state["previous_error"]),
+                               tuple(state["derivative"]), bool(state["started"]))
+        for vec, values in zip((self.theta_ref, self.theta, self.tau_ff), state["inputs"]):
+            vec[:] = values
+        self._next = None

@@ -1,0 +1,84 @@
+"""DeltaPlant.fmu: the lumped delta robot model (eqs. 13-22) integrated by RK4.
+
+Input tau (N*m) is held constant over each communication step [t, t + h], which
+is integrated with ``substeps`` classical RK4 steps (components.plant). Outputs
+have no direct feedthrough: they are the state at the end of the last step.
+"""
+from pythonfmu import Fmi2Causality, Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+from components.plant import ScalarModel
+from delta_fmi_support import (check_finite, fail, finish_model_description, register_output, register_parameter,
+                               register_robot_parameters, register_vector, robot_parameters)
+
+
+class DeltaPlant(Fmi2Slave):
+    author = "delta-cosim"
+    description = "Delta parallel robot, lumped rigid-body model (paper eqs. 13-22), explicit RK4"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.theta0 = [0.17135, 0.17135, 0.17135]
+        self.omega0 = [0.0, 0.0, 0.0]
+        register_vector(self, "theta0", Fmi2Causality.parameter, "initial angle of joint", "rad")
+        register_vector(self, "omega0", Fmi2Causality.parameter, "initial rate of joint", "rad/s")
+        self.substeps = 1
+        register_parameter(self, "substeps", "RK4 steps per communication step (integer >= 1)")
+        register_robot_parameters(self)
+        self.tau = [0.0, 0.0, 0.0]
+        register_vector(self, "tau", Fmi2Causality.input, "torque of joint", "N*m")
+        self.theta = [0.0, 0.0, 0.0]
+        self.omega = [0.0, 0.0, 0.0]
+        register_vector(self, "theta", Fmi2Causality.output, "angle of joint", "rad")
+        register_vector(self, "omega", Fmi2Causality.output, "rate of joint", "rad/s")
+        self.x = self.y = self.z = 0.0
+        for axis in "xyz":
+            register_output(self, axis, f"platform position {axis} in the base frame", "m")
+        self._model = None
+        self._time = 0.0
+
+    def to_xml(self, model_options=dict()):
+        return finish_model_description(super().to_xml(model_options), {})
+
+    def setup_experiment(self, start_time, *args):
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            if not (isinstance(self.substeps, int) and self.substeps >= 1):
+                raise ValueError(f"substeps={self.substeps!r} must be an integer >= 1")
+            self._model = ScalarModel(robot_parameters(self))
+            init = [(f"theta0[{i + 1}]", v) for i, v in enumerate(self.theta0)]
+            init += [(f"omega0[{i + 1}]", v) for i, v in enumerate(self.omega0)]
+            bad = [f"{n} = {v!r}" for n, v in init if not (v == v and abs(v) != float("inf"))]
+            if bad:
+                raise ValueError(f"initial state must be finite: {', '.join(bad)}")
+            self._set_state(list(self.theta0), list(self.omega0))
+        except Exception as exc:
+            fail(self, "could not initialise", exc, self._time)
+
+    def _set_state(self, theta, omega):
+        self.x, self.y, self.z = self._model.position(theta)
+        self.theta[:] = theta
+        self.omega[:] = omega
+
+    def do_step(self, current_time, step_size):
+        if not check_finite(self, [(f"tau[{i + 1}]", v) for i, v in enumerate(self.tau)], current_time):
+            return False
+        try:
+            theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps)
+            self._set_state(theta, omega)
+        except (ValueError, ZeroDivisionError, OverflowError) as exc:
+            self.log(f"DeltaPlant '{self.instance_name}': integration failed on [{current_time:.6g}, "
+                     f"{current_time + step_size:.6g}] s: {exc} (the robot left its workspace)", Fmi2Status.error)
+            return False
+        self._time = current_time + step_size
+        return True
+
+    def _get_fmu_state(self):
+        return {"time": self._time, "theta": list(self.theta), "omega": list(self.omega), "tau": list(self.tau)}
+
+    def _set_fmu_state(self, state):
+        self._time = state["time"]
+        self.tau[:] = state["tau"]
+        self._set_state(list(state["theta"]), list(state["omega"]))

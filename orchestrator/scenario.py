@@ -1,0 +1,182 @@
+"""Scenario files: the co-simulation's wiring as data (TOML).
+
+A scenario names the FMUs (in Gauss-Seidel order), their parameters,
+connections and initial connections by variable name, the step and stop time,
+and which signals the metrics read. ``scenarios/star.toml`` is the paper's
+experiment and the default. Errors name the file, key and value.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
+BUILTIN_FMUS = ("DeltaPlanner", "DeltaController", "DeltaPlant")
+
+#: the plant contract: variable -> causality (README, "The FMU interface")
+PLANT_CONTRACT = {**{f"tau[{i}]": "input" for i in (1, 2, 3)},
+                  **{f"{n}[{i}]": "output" for n in ("theta", "omega") for i in (1, 2, 3)},
+                  **{n: "output" for n in ("x", "y", "z")},
+                  **{f"{n}[{i}]": "parameter" for n in ("theta0", "omega0") for i in (1, 2, 3)}}
+CONTRACTS = {"plant": PLANT_CONTRACT}
+
+
+class ScenarioError(ValueError):
+    """A scenario file is invalid; the message names the key and the value."""
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    name: str                    #: instance name
+    fmu: str                     #: built-in name or path to an .fmu
+    parameters: dict = field(default_factory=dict)
+    step_size_parameter: str = ""
+    contract: str = ""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    fmus: tuple                  #: FmuSpec, in Gauss-Seidel order
+    connections: tuple           #: (from "inst.var", to "inst.var")
+    initial: tuple               #: (from, to) applied during initialisation
+    start_time: float            #: s
+    stop_time: float             #: s
+    step_size: float             #: s
+    metrics: dict
+    source: str = "<built-in>"
+
+    @property
+    def steps(self) -> int:
+        return int(round((self.stop_time - self.start_time) / self.step_size))
+
+    def fmu(self, name: str) -> FmuSpec:
+        for spec in self.fmus:
+            if spec.name == name:
+                return spec
+        raise ScenarioError(f"{self.source}: no FMU instance named {name!r}")
+
+    def with_parameters(self, instance: str, **values) -> "Scenario":
+        """A copy with parameters of one FMU instance changed."""
+        fmus = tuple(FmuSpec(s.name, s.fmu, {**s.parameters, **values}, s.step_size_parameter, s.contract)
+                     if s.name == instance else s for s in self.fmus)
+        self.fmu(instance)
+        return Scenario(fmus, self.connections, self.initial, self.start_time, self.stop_time, self.step_size,
+                        self.metrics, self.source)
+
+    def with_fmu(self, instance: str, fmu: str) -> "Scenario":
+        """A copy with the FMU file of one instance replaced (e.g. ``--plant``)."""
+        self.fmu(instance)
+        fmus = tuple(FmuSpec(s.name, fmu, s.parameters, s.step_size_parameter, s.contract)
+                     if s.name == instance else s for s in self.fmus)
+        return Scenario(fmus, self.connections, self.initial, self.start_time, self.stop_time, self.step_size,
+                        self.metrics, self.source)
+
+    def with_times(self, stop_time=None, step_size=None) -> "Scenario":
+        return Scenario(self.fmus, self.connections, self.initial, self.start_time,
+                        self.stop_time if stop_time is None else _positive("stop_time", stop_time, self.source),
+                        self.step_size if step_size is None else _positive("step_size", step_size, self.source),
+                        self.metrics, self.source)
+
+
+def _positive(key, value, source):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ScenarioError(f"{source}: [master].{key} = {value!r} must be a number > 0")
+    return float(value)
+
+
+def _check_keys(where, table, allowed, source):
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{source}: {where} must be a table, got {table!r}")
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ScenarioError(f"{source}: unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}")
+
+
+def _pairs(raw, key, source):
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{source}: [[{key}]] must be an array of tables")
+    out = []
+    for i, item in enumerate(raw):
+        _check_keys(f"[[{key}]] #{i + 1}", item, ("from", "to"), source)
+        for end in ("from", "to"):
+            value = item.get(end)
+            if not isinstance(value, str) or "." not in value:
+                raise ScenarioError(f"{source}: [[{key}]] #{i + 1}: '{end}' = {value!r} must be 'instance.variable'")
+        out.append((item["from"], item["to"]))
+    return tuple(out)
+
+
+def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None = None) -> Scenario:
+    """Validate a parsed TOML document and build a :class:`Scenario`."""
+    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics"), source)
+    master = data.get("master", {})
+    _check_keys("[master]", master, ("start_time", "stop_time", "step_size"), source)
+    start = master.get("start_time", 0.0)
+    if isinstance(start, bool) or not isinstance(start, (int, float)) or not math.isfinite(start):
+        raise ScenarioError(f"{source}: [master].start_time = {start!r} must be a finite number")
+    stop = _positive("stop_time", master.get("stop_time", 10.0), source)
+    step = _positive("step_size", master.get("step_size", 5e-4), source)
+    if stop <= start:
+        raise ScenarioError(f"{source}: [master].stop_time = {stop!r} must be after start_time = {start!r}")
+    steps = (stop - start) / step
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise ScenarioError(f"{source}: (stop_time - start_time) / step_size = {steps!r} must be a whole number")
+    fmus_raw = data.get("fmus")
+    if not isinstance(fmus_raw, dict) or not fmus_raw:
+        raise ScenarioError(f"{source}: [fmus] must list at least one FMU instance")
+    specs = []
+    for name, table in fmus_raw.items():
+        _check_keys(f"[fmus.{name}]", table, ("fmu", "parameters", "step_size_parameter", "contract"), source)
+        fmu = table.get("fmu")
+        if not isinstance(fmu, str) or not fmu:
+            raise ScenarioError(f"{source}: [fmus.{name}].fmu = {fmu!r} must be a built-in name or an .fmu path")
+        if fmu not in BUILTIN_FMUS:
+            path = Path(fmu)
+            if base_dir is not None and not path.is_absolute():
+                path = base_dir / path
+            if not path.is_file():
+                raise ScenarioError(f"{source}: [fmus.{name}].fmu = {fmu!r}: no such FMU file ({path}); "
+                                    f"built-in names are {list(BUILTIN_FMUS)}")
+            fmu = str(path)
+        params = table.get("parameters", {})
+        if not isinstance(params, dict):
+            raise ScenarioError(f"{source}: [fmus.{name}.parameters] must be a table")
+        for key, value in params.items():
+            if not isinstance(value, (str, int, float, bool)):
+                raise ScenarioError(f"{source}: [fmus.{name}.parameters].{key} = {value!r} must be a number, "
+                                    f"string or boolean")
+        contract = table.get("contract", "")
+        if contract and contract not in CONTRACTS:
+            raise ScenarioError(f"{source}: [fmus.{name}].contract = {contract!r}; known: {sorted(CONTRACTS)}")
+        ssp = table.get("step_size_parameter", "")
+        if not isinstance(ssp, str):
+            raise ScenarioError(f"{source}: [fmus.{name}].step_size_parameter = {ssp!r} must be a string")
+        specs.append(FmuSpec(name, fmu, dict(params), ssp, contract))
+    connections = _pairs(data.get("connections", []), "connections", source)
+    initial = _pairs(data.get("initial", []), "initial", source)
+    names = {s.name for s in specs}
+    for key, pairs in (("connections", connections), ("initial", initial)):
+        for a, b in pairs:
+            for end in (a, b):
+                if end.split(".", 1)[0] not in names:
+                    raise ScenarioError(f"{source}: [[{key}]] refers to {end!r}, but no FMU instance "
+                                        f"{end.split('.', 1)[0]!r} is declared in [fmus]")
+    metrics = data.get("metrics", {})
+    _check_keys("[metrics]", metrics, ("reference", "measured", "torque", "reference_acceleration",
+                                       "reference_position", "position"), source)
+    return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source)
+
+
+def load_scenario(path=None) -> Scenario:
+    """Read a scenario TOML file (default: the paper's star)."""
+    path = Path(path) if path is not None else DEFAULT_SCENARIO
+    if not path.is_file():
+        raise ScenarioError(f"scenario file not found: {path}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    return parse_scenario(data, str(path), path.parent)
