@@ -183,3 +183,12 @@ def parse_waypoints(text: str) -> np.ndarray:
 def format_waypoints(points) -> str:
     """Inverse of :func:`parse_waypoints` ("x,y,z;..." with 17 significant digits)."""
     return ";".join(",".join(f"{float(c):.17g}" for c in p) for p in np.asarray(points, float))
+
+
+def distance_to_polyline(points, waypoints) -> np.ndarray:
+    """Distance (m) of each point (M, 3) to the nearest segment of the polyline (N, 3)."""
+    pts = np.asarray(points, float)[:, None, :]
+    a = np.asarray(waypoints, float)[:-1][None]
+    ab = np.diff(np.asarray(waypoints, float), axis=0)[None]
+    u = np.clip(np.sum((pts - a) * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
+    return np.min(np.linalg.norm(pts - (a + u[..., None] * ab), axis=-1), axis=1)

@@ -22,7 +22,7 @@ from math import factorial
 
 from scipy.interpolate import BSpline, make_interp_spline
 
-from .cartesian import CartesianPlan
+from .cartesian import CartesianPlan, distance_to_polyline
 from .kinematics import WorkspaceError, inverse_kinematics
 from .parameters import ParameterError, RobotParameters
 
@@ -125,12 +125,3 @@ def path_deviation(params: RobotParameters, plan: JointPlan, waypoints, samples_
     t = np.linspace(plan.t_start, plan.t_end, samples_per_interval * (len(plan.times) - 1) + 1)
     p = forward_kinematics(params, plan.derivatives(t))
     return float(np.max(distance_to_polyline(p, waypoints)))
-
-
-def distance_to_polyline(points, waypoints) -> np.ndarray:
-    """Distance (m) of each point (M, 3) to the nearest segment of the polyline (N, 3)."""
-    pts = np.asarray(points, float)[:, None, :]
-    a = np.asarray(waypoints, float)[:-1][None]
-    ab = np.diff(np.asarray(waypoints, float), axis=0)[None]
-    u = np.clip(np.sum((pts - a) * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
-    return np.min(np.linalg.norm(pts - (a + u[..., None] * ab), axis=-1), axis=1)

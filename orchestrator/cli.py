@@ -1,0 +1,290 @@
+"""``delta-cosim``: build the FMUs, run the paper's experiment, compare methods, analyse the loop."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .master import CosimError, run
+from .metrics import PAPER_REDUCTION_PERCENT, compute_metrics, reduction_percent
+from .scenario import ScenarioError, load_scenario
+
+
+class Progress:
+    """A progress bar on stderr: redrawn in place on a terminal, every 10 % otherwise."""
+
+    def __init__(self, label: str, stream=None):
+        self.label, self.stream = label, stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self.last = -1
+        self.t0 = time.perf_counter()
+
+    def __call__(self, k: int, n: int):
+        pct = 100 * k // max(n, 1)
+        step = 1 if self.tty else 10
+        if pct // step != self.last // step or k == n:
+            if pct == self.last and k != n:
+                return
+            self.last = pct
+            bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+            elapsed = time.perf_counter() - self.t0
+            line = f"{self.label} [{bar}] {pct:3d}% step {k}/{n} {elapsed:5.1f} s"
+            if self.tty:
+                self.stream.write("\r" + line + ("\n" if k == n else ""))
+            else:
+                self.stream.write(line + "\n")
+            self.stream.flush()
+
+
+def _fmu_paths(fmu_dir):
+    from fmus.build import ensure_fmus
+
+    return ensure_fmus(fmu_dir)
+
+
+def _waypoints(scenario):
+    from components.cartesian import parse_waypoints
+
+    try:
+        return parse_waypoints(str(scenario.fmu("planner").parameters.get("waypoints", "")))
+    except (ScenarioError, ValueError):
+        return None
+
+
+def _prepare(args, mode=None):
+    scenario = load_scenario(args.scenario)
+    if getattr(args, "plant", None):
+        plant = Path(args.plant)
+        if not plant.is_file():
+            raise ScenarioError(f"--plant {args.plant}: no such FMU file")
+        scenario = scenario.with_fmu("plant", str(plant.resolve()))
+    if mode:
+        scenario = scenario.with_parameters("planner", mode=mode)
+    if getattr(args, "stop_time", None) is not None:
+        scenario = scenario.with_times(stop_time=args.stop_time)
+    _check_planner(scenario)
+    return scenario
+
+
+def _check_planner(scenario):
+    """Plan once here so that unreachable waypoints stop the run before any FMU starts."""
+    try:
+        spec = scenario.fmu("planner")
+    except ScenarioError:
+        return
+    if spec.fmu != "DeltaPlanner":
+        return
+    from components.cartesian import CartesianPlan, parse_waypoints
+    from components.joint_spline import ik_samples
+    from components.parameters import ParameterError, RobotParameters, ROBOT_PARAMETER_NAMES
+
+    p = spec.parameters
+    try:
+        robot = RobotParameters.from_mapping({k: v for k, v in p.items() if k in ROBOT_PARAMETER_NAMES})
+        plan = CartesianPlan.plan(parse_waypoints(str(p.get("waypoints", ""))), float(p.get("speed", 0.08)),
+                                  float(p.get("acceleration", 1.0)))
+        _, points, _ = plan.interpolation_points(int(p.get("samples_per_segment", 10)))
+        ik_samples(robot, points)
+    except (ParameterError, ValueError) as exc:
+        raise ScenarioError(f"{scenario.source}: [fmus.planner.parameters]: {exc}") from None
+
+
+def _run_one(scenario, paths, out_dir: Path, label: str, plots: bool = True):
+    from .plots import run_plots
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mode = str(scenario.fmu("planner").parameters.get("mode", "")) if any(
+        s.name == "planner" for s in scenario.fmus) else ""
+    try:
+        results = run(scenario, paths, Progress(label))
+        failure = None
+    except CosimError as exc:
+        results, failure = exc.results, exc
+    results.write_csv(out_dir / "results.csv")
+    if failure is not None:
+        (out_dir / "error.txt").write_text(str(failure) + "\n")
+        raise failure
+    waypoints = _waypoints(scenario)
+    metrics = compute_metrics(results, scenario.metrics, mode, waypoints)
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if plots:
+        run_plots(results, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
+    return metrics
+
+
+def _summary(metrics: dict, out_dir: Path) -> str:
+    f = lambda v, s=1.0, d=3: " ".join(f"{x * s:9.{d}f}" for x in v)  # noqa: E731
+    lines = [f"mode {metrics['mode'] or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms in "
+             f"{metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})",
+             "                              joint 1   joint 2   joint 3",
+             f"peak tracking error [mrad] {f(metrics['peak_tracking_error_rad'], 1e3)}",
+             f"rms tracking error [mrad]  {f(metrics['rms_tracking_error_rad'], 1e3)}",
+             f"peak torque [N*m]          {f(metrics['peak_torque_Nm'])}",
+             f"rms torque [N*m]           {f(metrics['rms_torque_Nm'])}",
+             f"peak torque rate [N*m/s]   {f(metrics['peak_torque_rate_Nm_per_s'], 1, 1)}"]
+    if "peak_ref_jerk_rad_per_s3" in metrics:
+        lines.append(f"peak ref jerk [rad/s^3]    {f(metrics['peak_ref_jerk_rad_per_s3'], 1, 1)}")
+    if "peak_path_deviation_m" in metrics:
+        lines.append(f"peak path deviation from the straight segments: {metrics['peak_path_deviation_m'] * 1e3:.3f} mm")
+    lines.append(f"written to {out_dir}/ (results.csv, metrics.json, *.png)")
+    return "\n".join(lines)
+
+
+def cmd_build(args):
+    from fmus.build import build_fmus
+
+    for name, path in build_fmus(args.out).items():
+        print(f"{name}: {path}")
+
+
+def cmd_run(args):
+    scenario = _prepare(args, args.mode)
+    paths = _fmu_paths(args.fmu_dir)
+    out = Path(args.out)
+    metrics = _run_one(scenario, paths, out, "run")
+    print(_summary(metrics, out))
+
+
+def cmd_compare(args):
+    from .plots import comparison_plots
+
+    out = Path(args.out)
+    paths = _fmu_paths(args.fmu_dir)
+    runs, metrics = {}, {}
+    for mode in ("cartesian", "combined"):
+        scenario = _prepare(args, mode)
+        metrics[mode] = _run_one(scenario, paths, out / mode, mode)
+        from .master import Results  # noqa: F401  (results are re-read for the overlay)
+        runs[mode] = _read_results(out / mode / "results.csv", scenario.step_size)
+    reduction = reduction_percent(metrics["cartesian"], metrics["combined"])
+    doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,
+           "paper": {"reduction_percent": PAPER_REDUCTION_PERCENT}}
+    (out / "comparison.json").write_text(json.dumps(doc, indent=2) + "\n")
+    (out / "comparison.md").write_text(_comparison_table(metrics, reduction))
+    comparison_plots(runs, scenario.metrics, out)
+    print(_comparison_table(metrics, reduction))
+    print(f"written to {out}/ (comparison.json, comparison.md, compare_*.png, cartesian/, combined/)")
+
+
+def _read_results(path, step):
+    import csv
+
+    import numpy as np
+
+    from .master import Results
+
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    data = np.array(rows[1:], dtype=float)
+    return Results(rows[0][1:], data[:, 0], data[:, 1:], step_size_s=step)
+
+
+def _comparison_table(metrics, reduction) -> str:
+    keys = [("peak_tracking_error_rad", "peak tracking error", "mrad", 1e3),
+            ("rms_tracking_error_rad", "RMS tracking error", "mrad", 1e3),
+            ("peak_torque_Nm", "peak torque", "N*m", 1.0), ("rms_torque_Nm", "RMS torque", "N*m", 1.0),
+            ("peak_torque_rate_Nm_per_s", "peak torque rate", "N*m/s", 1.0),
+            ("peak_ref_jerk_rad_per_s3", "peak reference jerk", "rad/s^3", 1.0)]
+    lines = ["# Cartesian-only planning vs combined Cartesian + joint-space planning", "",
+             "| metric | joint | cartesian | combined | reduction % | paper reduction % |",
+             "|---|---|---|---|---|---|"]
+    for key, label, unit, scale in keys:
+        if key not in metrics["cartesian"]:
+            continue
+        for j in range(3):
+            paper = PAPER_REDUCTION_PERCENT.get(key)
+            lines.append(f"| {label} [{unit}] | {j + 1} | {metrics['cartesian'][key][j] * scale:.4g} | "
+                         f"{metrics['combined'][key][j] * scale:.4g} | {reduction[key][j]:.1f} | "
+                         f"{'' if paper is None else paper[j]} |")
+    return "\n".join(lines) + "\n"
+
+
+def cmd_analyze(args):
+    import warnings
+
+    from components.analysis import analyse_pid
+    from components.cartesian import parse_waypoints
+    from components.kinematics import inverse_kinematics
+    from components.parameters import ROBOT_PARAMETER_NAMES, RobotParameters
+    from components.pid import PIDGains
+
+    from .plots import bode_plot
+
+    scenario = load_scenario(args.scenario)
+    p, c = scenario.fmu("planner").parameters, scenario.fmu("controller").parameters
+    robot = RobotParameters.from_mapping({k: v for k, v in p.items() if k in ROBOT_PARAMETER_NAMES})
+    gains = PIDGains(tuple(c.get(f"Kp[{i}]", d) for i, d in zip((1, 2, 3), PIDGains().Kp)),
+                     tuple(c.get(f"Ki[{i}]", d) for i, d in zip((1, 2, 3), PIDGains().Ki)),
+                     tuple(c.get(f"Kd[{i}]", d) for i, d in zip((1, 2, 3), PIDGains().Kd)),
+                     scenario.step_size)
+    theta0 = inverse_kinematics(robot, parse_waypoints(str(p.get("waypoints", "")))[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loops = analyse_pid(robot, gains, theta0)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"PID loop analysis at the start pose theta0 = {[round(float(v), 5) for v in theta0]} rad, "
+          f"h = {gains.sample_time * 1e3:g} ms")
+    rows = []
+    for lp in loops:
+        print(f"joint {lp.joint}: J = {lp.inertia:.5f} kg*m^2, k = {lp.stiffness:.4f} N*m/rad | continuous: "
+              f"poles {', '.join(f'{z.real:.4g}{z.imag:+.3g}j' for z in lp.poles)} 1/s, phase margin "
+              f"{lp.phase_margin_deg:.1f} deg at {lp.crossover_rad_s:.1f} rad/s, bandwidth {lp.bandwidth_rad_s:.1f} "
+              f"rad/s | sampled: gain margin {lp.sampled_gain_margin:.2f}, phase margin "
+              f"{lp.sampled_phase_margin_deg:.1f} deg")
+        rows.append({"joint": lp.joint, "inertia_kg_m2": lp.inertia, "stiffness_Nm_per_rad": lp.stiffness,
+                     "poles_per_s": [[z.real, z.imag] for z in lp.poles],
+                     "phase_margin_deg": lp.phase_margin_deg, "crossover_rad_per_s": lp.crossover_rad_s,
+                     "bandwidth_rad_per_s": lp.bandwidth_rad_s,
+                     "sampled_poles_z": [[z.real, z.imag] for z in lp.sampled_poles],
+                     "sampled_gain_margin": lp.sampled_gain_margin,
+                     "sampled_phase_margin_deg": lp.sampled_phase_margin_deg})
+    (out / "analysis.json").write_text(json.dumps(rows, indent=2) + "\n")
+    bode_plot(loops, gains, out / "bode.png")
+    print(f"written to {out}/ (analysis.json, bode.png)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="delta-cosim", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="build the three FMUs")
+    b.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    b.set_defaults(func=cmd_build)
+    for name, func, help_ in (("run", cmd_run, "co-simulate one scenario (default: the paper's star)"),
+                              ("compare", cmd_compare, "run the Cartesian-only and the combined method")):
+        p = sub.add_parser(name, help=help_)
+        p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+        if name == "run":
+            p.add_argument("--mode", choices=("cartesian", "combined"), help="planner mode (overrides the scenario)")
+        p.add_argument("--plant", help="a plant FMU that meets the plant contract, in place of ours")
+        p.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")
+        p.add_argument("--stop-time", type=float, help="simulated time in s (overrides the scenario)")
+        p.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
+        p.set_defaults(func=func)
+    a = sub.add_parser("analyze", help="python-control analysis of the scenario's PID at its start pose")
+    a.add_argument("scenario", nargs="?")
+    a.add_argument("--out", default="out/analyze")
+    a.set_defaults(func=cmd_analyze)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (ScenarioError, FileNotFoundError) as exc:
+        print(f"delta-cosim: error: {exc}", file=sys.stderr)
+        return 2
+    except CosimError as exc:
+        print(f"delta-cosim: the co-simulation failed: {exc}\n(partial results were written)", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("delta-cosim: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
