@@ -36,7 +36,7 @@ class FmuError(RuntimeError):
 class Fmu:
     """A loaded FMU instance; use as a context manager so it is always terminated and freed."""
 
-    def __init__(self, path, instance_name: str, logging_on: bool = False):
+    def __init__(self, path, instance_name: str, logging_on: bool = True):
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"FMU file for '{instance_name}' not found: {self.path}")

@@ -1,0 +1,228 @@
+"""Each FMU alone, built by pythonfmu and driven by fmpy with an explicit step."""
+import gc
+import resource
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+from scipy.integrate import solve_ivp
+
+from components.cartesian import CartesianPlan, star_waypoints
+from components.closed_loop import Reference
+from components.dynamics import holding_torque, total_energy
+from components.joint_spline import JointPlan
+from components.kinematics import inverse_kinematics
+from components.parameters import RobotParameters
+from components.plant import state_derivative
+from orchestrator.fmu import Fmu, FmuError
+
+H = 5e-4
+P = RobotParameters()
+V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
+
+
+@pytest.mark.parametrize("name", ["DeltaPlanner", "DeltaController", "DeltaPlant"])
+def test_validation_is_clean_and_state_capability_declared(fmu_paths, name):
+    assert validate_fmu(str(fmu_paths[name])) == []
+    with Fmu(fmu_paths[name], "x") as fmu:
+        assert fmu.capability("canGetAndSetFMUstate")
+        for v in fmu.md.modelVariables:
+            if v.type == "Real" and v.causality in ("input", "output", "parameter"):
+                assert "," in (v.description or ""), f"{v.name} has no unit in its description"
+
+
+@pytest.mark.parametrize("mode", ["combined", "cartesian"])
+def test_planner_outputs_equal_components_plan(fmu_paths, mode):
+    res = simulate_fmu(str(fmu_paths["DeltaPlanner"]), stop_time=1.0, output_interval=H,
+                       start_values={"mode": mode}, output=V3("theta_ref") + V3("omega_ref") + V3("alpha_ref")
+                       + ["x_ref", "y_ref", "z_ref"] + V3("tau_ff"))
+    plan = CartesianPlan.plan(star_waypoints(), 0.08, 1.0)
+    ref = Reference(P, plan, JointPlan.from_cartesian(P, plan, 10), mode, "hold")
+    assert len(res) == 2001
+    for k in range(0, 2001, 7):
+        r = ref(res["time"][k])
+        for name, want in (("theta_ref", r.theta), ("omega_ref", r.omega), ("alpha_ref", r.alpha),
+                           ("tau_ff", r.tau_ff)):
+            np.testing.assert_allclose([res[n][k] for n in V3(name)], want, atol=1e-12, err_msg=f"{name} k={k}")
+        np.testing.assert_allclose([res["x_ref"][k], res["y_ref"][k], res["z_ref"][k]], r.position, atol=1e-12)
+
+
+def _controller(path, **params):
+    fmu = Fmu(path, "pid")
+    fmu.instantiate(0.0)
+    for k, v in params.items():
+        fmu.set(k, v)
+    fmu.exit_initialization()
+    return fmu
+
+
+def test_controller_equals_hand_computed_pid(fmu_paths):
+    kp, ki, kd = (75.0, 75.0, 70.0), (3.05, 4.05, 3.05), (10.0, 15.0, 10.0)
+    rng = np.random.default_rng(9)
+    refs, meas, ffs = rng.normal(0, 0.1, (50, 3)), rng.normal(0, 0.1, (50, 3)), rng.normal(0, 0.5, (50, 3))
+    with _controller(fmu_paths["DeltaController"]) as fmu:
+        integ, prev = np.zeros(3), None
+        for k in range(50):
+            fmu.set_reals(fmu.refs(V3("theta_ref") + V3("theta") + V3("tau_ff")),
+                          list(refs[k]) + list(meas[k]) + list(ffs[k]))
+            tau = fmu.get_reals(fmu.refs(V3("tau")))
+            e = refs[k] - meas[k]
+            integ = integ + e * H
+            d = np.zeros(3) if prev is None else (e - prev) / H
+            prev = e
+            want = np.array(kp) * e + np.array(ki) * integ + np.array(kd) * d + ffs[k]
+            np.testing.assert_allclose(tau, want, rtol=1e-12, atol=1e-12)
+            fmu.do_step(k * H, H)
+
+
+def test_controller_declares_direct_feedthrough(fmu_paths):
+    with Fmu(fmu_paths["DeltaController"], "pid") as fmu:
+        deps = {u.variable.name: sorted(v.name for v in u.dependencies) for u in fmu.md.outputs}
+    assert deps["tau[2]"] == ["tau_ff[2]", "theta[2]", "theta_ref[2]"]
+
+
+def test_controller_refuses_another_step_size(fmu_paths):
+    with _controller(fmu_paths["DeltaController"]) as fmu:
+        with pytest.raises(FmuError, match="differs from sample_time") as err:
+            fmu.do_step(0.0, 1e-3)
+    assert "fmi2DoStep" in str(err.value) and "t = 0 s" in str(err.value)
+
+
+def _plant(path, theta0, **params):
+    fmu = Fmu(path, "plant")
+    fmu.instantiate(0.0)
+    for i, v in enumerate(theta0):
+        fmu.set(f"theta0[{i + 1}]", float(v))
+    for k, v in params.items():
+        fmu.set(k, v)
+    fmu.exit_initialization()
+    return fmu
+
+
+THETA0 = inverse_kinematics(P, [0.03, -0.02, -0.47])
+
+
+def _run_plant(fmu, tau, steps):
+    out = []
+    for k in range(steps):
+        fmu.set_reals(fmu.refs(V3("tau")), list(tau))
+        fmu.do_step(k * H, H)
+        out.append(fmu.get_reals(fmu.refs(V3("theta") + V3("omega") + ["x", "y", "z"])))
+    return np.array(out)
+
+
+def test_plant_holds_still_under_holding_torque(fmu_paths):
+    with _plant(fmu_paths["DeltaPlant"], THETA0) as fmu:
+        out = _run_plant(fmu, holding_torque(P, THETA0), 400)
+    np.testing.assert_allclose(out[:, :3], np.tile(THETA0, (400, 1)), atol=1e-12)
+    np.testing.assert_allclose(out[-1, 6:], [0.03, -0.02, -0.47], atol=1e-12)
+
+
+def test_plant_falls_as_components_predict_and_conserves_energy(fmu_paths):
+    with _plant(fmu_paths["DeltaPlant"], THETA0) as fmu:
+        out = _run_plant(fmu, [0.0, 0.0, 0.0], 500)
+    sol = solve_ivp(lambda t, y: state_derivative(P, y, np.zeros(3)), (0, 0.25),
+                    np.concatenate([THETA0, np.zeros(3)]), method="DOP853", rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(out[-1, :3], sol.y[:3, -1], atol=1e-7)   # rad
+    np.testing.assert_allclose(out[-1, 3:6], sol.y[3:, -1], atol=1e-5)  # rad/s, after a violent fall
+    assert np.max(np.abs(out[-1, :3] - THETA0)) > 0.3   # a real fall
+    e = [total_energy(P, row[:3], row[3:6]) for row in out]
+    # RK4 at 0.5 ms drifts ~2e-7 relative through this violent fall; a wrong model drifts by far more
+    assert np.max(np.abs(np.array(e) - e[0])) / abs(e[0]) < 1e-6
+
+
+@pytest.mark.parametrize("name", ["DeltaPlanner", "DeltaController", "DeltaPlant"])
+def test_rollback_replays_identically(fmu_paths, name):
+    with Fmu(fmu_paths[name], "x") as fmu:
+        fmu.instantiate(0.0)
+        if name == "DeltaPlant":
+            for i, v in enumerate(THETA0):
+                fmu.set(f"theta0[{i + 1}]", float(v))
+        fmu.exit_initialization()
+        outs = fmu.refs([v.name for v in fmu.md.modelVariables if v.causality == "output"])
+        ins = fmu.refs([v.name for v in fmu.md.modelVariables if v.causality == "input"])
+        rng = np.random.default_rng(10)
+        inputs = rng.normal(0, 0.05, (200, len(ins))) + (np.tile(THETA0, 3)[:len(ins)] if name == "DeltaController"
+                                                        else 0.0)
+
+        def steps(k0, k1):
+            got = []
+            for k in range(k0, k1):
+                if ins:
+                    fmu.set_reals(ins, list(inputs[k]))
+                got.append(fmu.get_reals(outs))
+                fmu.do_step(k * H, H)
+            got.append(fmu.get_reals(outs))
+            return got
+
+        steps(0, 100)
+        state = fmu.get_state()
+        first = steps(100, 200)
+        fmu.set_state(state)
+        second = steps(100, 200)
+        fmu.free_state(state)
+    assert first == second
+    assert first[0] != first[-1]
+
+
+def test_instances_are_independent(fmu_paths):
+    with _plant(fmu_paths["DeltaPlant"], THETA0) as a, _plant(fmu_paths["DeltaPlant"], THETA0) as b:
+        out_a = _run_plant(a, holding_torque(P, THETA0) + 0.05, 50)
+        out_b = _run_plant(b, holding_torque(P, THETA0), 50)
+    assert np.max(np.abs(out_a[:, :3] - THETA0)) > 1e-4
+    np.testing.assert_allclose(out_b[:, :3], np.tile(THETA0, (50, 1)), atol=1e-12)
+
+
+def test_instantiate_and_free_100_times(fmu_paths):
+    def cycle():
+        with _controller(fmu_paths["DeltaController"]) as fmu:
+            fmu.do_step(0.0, H)
+
+    for _ in range(10):
+        cycle()
+    gc.collect()
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    for _ in range(100):
+        cycle()
+    gc.collect()
+    grown_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0
+    assert grown_kib < 50_000, f"peak memory grew by {grown_kib} KiB over 100 cycles"
+
+
+@pytest.mark.parametrize("params,match", [
+    ({"waypoints": "0,0,-0.45;0,0,-0.9"}, "out of reach"),
+    ({"waypoints": "0,0,-0.45;0.1,oops,-0.45"}, "oops"),
+    ({"mode": "joint"}, "joint"),
+    ({"la": 0.0}, "la=0.0"),
+    ({"speed": -1.0}, "speed=-1.0"),
+    ({"ends": "free"}, "free"),
+])
+def test_planner_bad_parameters_fail_initialisation(fmu_paths, params, match):
+    with Fmu(fmu_paths["DeltaPlanner"], "planner") as fmu:
+        fmu.instantiate(0.0)
+        for k, v in params.items():
+            fmu.set(k, v)
+        with pytest.raises(FmuError, match="fmi2ExitInitializationMode") as err:
+            fmu.exit_initialization()
+    assert match in str(err.value)
+
+
+def test_plant_bad_parameter_fails_initialisation(fmu_paths):
+    with Fmu(fmu_paths["DeltaPlant"], "plant") as fmu:
+        fmu.instantiate(0.0)
+        fmu.set("m_l", -0.1)
+        with pytest.raises(FmuError, match="m_l=-0.1"):
+            fmu.exit_initialization()
+
+
+@pytest.mark.parametrize("name,var", [("DeltaPlant", "tau[2]"), ("DeltaController", "theta[3]")])
+def test_nan_input_fails_the_step_naming_variable_and_time(fmu_paths, name, var):
+    fmu = _plant(fmu_paths[name], THETA0) if name == "DeltaPlant" else _controller(fmu_paths[name])
+    with fmu:
+        fmu.do_step(0.0, H)
+        fmu.set(var, float("nan"))
+        with pytest.raises(FmuError) as err:
+            fmu.do_step(H, H)
+    text = str(err.value)
+    assert var in text and "t = 0.0005 s" in text and "not finite" in text
