@@ -5,8 +5,10 @@ FMI function, the simulation time and the FMU's own log messages.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import shutil
+import tempfile
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -19,6 +21,29 @@ _libc = ctypes.CDLL(None)
 _libc.calloc.restype = ctypes.c_void_p
 _libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _libc.free.argtypes = [ctypes.c_void_p]
+
+
+_EXTRACTED = {}
+
+
+def _extracted(path: Path) -> str:
+    """One extraction folder per FMU file and content for the whole process.
+
+    The shared library is then loaded once and never unloaded: pythonfmu's
+    library keeps interpreter state per loaded copy, and loading or unloading
+    many copies in one process has crashed it.
+    """
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _EXTRACTED:
+        _EXTRACTED[key] = extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"{path.stem}_"))
+    return _EXTRACTED[key]
+
+
+@atexit.register
+def _remove_extracted():
+    for folder in _EXTRACTED.values():
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 class FmuError(RuntimeError):
@@ -46,13 +71,13 @@ class Fmu:
             raise FmuError(instance_name, "load", None, f"{self.path.name} does not support co-simulation")
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.log = []
-        self._unzip = extract(str(self.path))
+        self._unzip = _extracted(self.path)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
         self._slave = None
-        self._instantiated = self._initialised = False
+        self._instantiated = self._initialised = self._fatal = False
         self.time = None
         self.logging_on = logging_on
 
@@ -73,6 +98,8 @@ class Fmu:
         try:
             return fn(*args)
         except FMICallException as exc:
+            if exc.status == 4:
+                self._fatal = True
             raise FmuError(self.name, call, self.time, str(exc), self.log) from None
         except Exception as exc:
             raise FmuError(self.name, call, self.time, repr(exc), self.log) from None
@@ -93,18 +120,23 @@ class Fmu:
         self._initialised = True
 
     def close(self):
-        """Terminate (if initialised) and free the instance, then remove the extracted files."""
+        """Terminate (if initialised) and free the instance."""
         try:
-            if self._slave is not None and self._instantiated:
+            # after fmi2Fatal, pythonfmu 0.7 has already released its Python object and
+            # releases it again in fmi2FreeInstance (a crash later in the process):
+            # a dead instance is left allocated instead
+            if self._slave is not None and self._instantiated and not self._fatal:
                 try:
                     if self._initialised:
                         self._slave.terminate()
                 except FMICallException:
                     pass  # a failed instance may refuse to terminate; it is still freed
-                self._slave.freeInstance()
+                # fmi2FreeInstance without unloading the shared library: pythonfmu's
+                # library tears down its interpreter state when unloaded, which has
+                # crashed later Python code in the same process.
+                self._slave.fmi2FreeInstance(self._slave.component)
         finally:
             self._slave, self._instantiated, self._initialised = None, False, False
-            shutil.rmtree(self._unzip, ignore_errors=True)
 
     # --- variables -------------------------------------------------------------------
     def variable(self, name: str):

@@ -144,7 +144,9 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None) -> Results:
             if spec.step_size_parameter:
                 params[spec.step_size_parameter] = h
             for key in params:
-                fmus[spec.name].variable(key)  # a name the FMU lacks is an error naming both
+                if key not in fmus[spec.name].variables:
+                    raise ScenarioError(f"[fmus.{spec.name}.parameters].{key}: FMU '{spec.name}' "
+                                        f"({fmus[spec.name].path.name}) has no variable '{key}'")
         outputs = {i: [v.name for v in f.md.modelVariables if v.causality == "output"] for i, f in fmus.items()}
         names = [f"{i}.{v}" for i in order for v in outputs[i]]
         offsets, pos = {}, 0
