@@ -41,6 +41,14 @@ def lspb(s, s_p):
     1 - a_s (1 - s)^2 / 2 on [1 - s_p, 1], so lambda(1) = 1 exactly.
     ``s`` may be a float or an array; it is clipped to [0, 1].
     """
+    if isinstance(s, float) and isinstance(s_p, float):   # the per-step path: no array overhead
+        s = min(max(s, 0.0), 1.0)
+        a_s = 1.0 / (s_p * (1.0 - s_p))
+        if s <= s_p:
+            return 0.5 * a_s * s * s, a_s * s, a_s
+        if s >= 1.0 - s_p:
+            return 1.0 - 0.5 * a_s * (1.0 - s) ** 2, a_s * (1.0 - s), -a_s
+        return a_s * s_p * (s - 0.5 * s_p), a_s * s_p, 0.0
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
     a_s = 1.0 / (s_p * (1.0 - s_p))
     acc = s <= s_p
@@ -106,12 +114,12 @@ class CartesianPlan:
     def evaluate(self, t: float):
         """Position (m), velocity (m/s) and acceleration (m/s^2) at time t (s), each shape (3,)."""
         i = self._segment(t)
-        T = self.durations[i]
-        s = (t - self.starts[i]) / T
+        T = float(self.durations[i])
+        s = float((t - self.starts[i]) / T)
         if s <= 0.0 or s >= 1.0:
             p = self.waypoints[i] if s <= 0.0 else self.waypoints[i + 1]
             return p.copy(), np.zeros(3), np.zeros(3)
-        lam, dlam, ddlam = lspb(s, self.blend_fractions[i])
+        lam, dlam, ddlam = lspb(s, float(self.blend_fractions[i]))
         delta = self.waypoints[i + 1] - self.waypoints[i]
         return self.waypoints[i] + lam * delta, (dlam / T) * delta, (ddlam / T ** 2) * delta
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dynamics import holding_torque, inverse_dynamics
-from .kinematics import inverse_kinematics, joint_acceleration, joint_velocity
+from .kinematics import inverse_kinematics
 from .parameters import ParameterError, RobotParameters
 from .pid import PIDGains, PIDState, pid_step
 from .plant import ScalarModel
@@ -63,9 +63,7 @@ class Reference:
             p = np.array(self._model.position(theta))
         else:
             p, v, a = self.cartesian.evaluate(t)
-            theta = inverse_kinematics(params, p)
-            omega = joint_velocity(params, theta, v, p)
-            alpha = joint_acceleration(params, theta, omega, a, p)
+            theta, omega, alpha = (np.array(q) for q in self._model.joint_motion(p, v, a))
         if self.feedforward == "hold":
             ff = self._hold
         elif self.feedforward == "gravity":

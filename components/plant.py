@@ -75,11 +75,11 @@ class ScalarModel:
                 y1 + x * ex[1] + y * ey[1] + h * ez[1],
                 z1 + x * ex[2] + y * ey[2] + h * ez[2])
 
-    def acceleration(self, th, w, tau):
-        """thetaddot (rad/s^2) for theta (rad), omega (rad/s), tau (N*m); 3-sequences of floats."""
-        la, meq = self._la, self._meq
+    def _terms(self, th, w, p=None):
+        """Kinematic terms of one pose: (S, p, b, bd, Jx rows, Jxdot w) (eqs. 8-12 as corrected)."""
+        la = self._la
         S = self._centres(th)
-        px, py, pz = self._fk(S)
+        px, py, pz = self._fk(S) if p is None else p
         b, cv, bd = [], [], []
         for i in range(3):
             sx, sy, sz, s, c = S[i]
@@ -106,8 +106,14 @@ class ScalarModel:
             bdd = (bdot[0] * cv[i][0] + bdot[1] * cv[i][1] + bdot[2] * cv[i][2]
                    + b[i][0] * cdot[0] + b[i][1] * cdot[1] + b[i][2] * cdot[2])
             rr.append(bdot[0] * xd[0] + bdot[1] * xd[1] + bdot[2] * xd[2] + bdd * w[i])
-        bias = [-(qi[r][0] * rr[0] + qi[r][1] * rr[1] + qi[r][2] * rr[2]) for r in range(3)]
-        bias[2] += self._g
+        jdw = [-(qi[r][0] * rr[0] + qi[r][1] * rr[1] + qi[r][2] * rr[2]) for r in range(3)]
+        return S, (px, py, pz), b, bd, jx, jdw
+
+    def acceleration(self, th, w, tau):
+        """thetaddot (rad/s^2) for theta (rad), omega (rad/s), tau (N*m); 3-sequences of floats."""
+        meq = self._meq
+        S, _, _, _, jx, bias = self._terms(th, w)
+        bias[2] += self._g   # Jxdot thetadot - g_vec
         rhs = [tau[j] + self._k * S[j][4] - meq * (jx[0][j] * bias[0] + jx[1][j] * bias[1] + jx[2][j] * bias[2])
                for j in range(3)]
         m = [[meq * (jx[0][i] * jx[0][j] + jx[1][i] * jx[1][j] + jx[2][i] * jx[2][j]) for j in range(3)]
@@ -115,6 +121,47 @@ class ScalarModel:
         for i in range(3):
             m[i][i] += self._ieq
         return _solve3(m, rhs)
+
+    def inverse_kinematics(self, p):
+        """theta (rad) of the elbow-out solution for p (m), eq. 7 in its stable form.
+
+        Raises WorkspaceError (carrying the point) when p is out of reach.
+        """
+        from .kinematics import WorkspaceError
+
+        x, y, z = p
+        la, lb, d = self._la, self._lb2, self._d
+        base = lb - la * la - (x * x + y * y + z * z) - d * d
+        u = -4.0 * z * la
+        theta = []
+        for i in range(3):
+            e = x * self._ux[i] + y * self._uy[i]
+            K = base + 2.0 * e * (d - la) + 2.0 * d * la
+            V = base + 2.0 * e * (d + la) - 2.0 * d * la
+            disc = u * u - 4.0 * K * V
+            denom = -u - math.sqrt(disc) if disc >= 0.0 else 0.0
+            if not denom < 0.0:
+                raise WorkspaceError(f"point ({x:.6g}, {y:.6g}, {z:.6g}) m is out of reach of the robot", p)
+            theta.append(2.0 * math.atan(2.0 * V / denom))
+        return theta
+
+    def joint_motion(self, p, v, a):
+        """Joint angles (rad), rates (rad/s) and accelerations (rad/s^2) of a platform motion.
+
+        p (m), v (m/s), a (m/s^2): theta = IK(p), omega = Jx^-1 v, alpha = Jx^-1 (a - Jxdot omega)
+        with Jx^-1 = -B^-1 Q (eqs. 7-10).
+        """
+        th = self.inverse_kinematics(p)
+        S = self._centres(th)
+        b = [(p[0] - S[i][0], p[1] - S[i][1], p[2] - S[i][2]) for i in range(3)]
+        la = self._la
+        bd = [b[i][0] * la * S[i][3] * self._ux[i] + b[i][1] * la * S[i][3] * self._uy[i] + b[i][2] * la * S[i][4]
+              for i in range(3)]
+        w = [-(b[i][0] * v[0] + b[i][1] * v[1] + b[i][2] * v[2]) / bd[i] for i in range(3)]
+        _, _, _, _, _, jdw = self._terms(th, w, p)
+        r = (a[0] - jdw[0], a[1] - jdw[1], a[2] - jdw[2])
+        acc = [-(b[i][0] * r[0] + b[i][1] * r[1] + b[i][2] * r[2]) / bd[i] for i in range(3)]
+        return th, w, acc
 
     def rk4_step(self, theta, omega, tau, h: float, substeps: int = 1):
         """Advance (theta rad, omega rad/s) by h seconds under constant tau (N*m) with RK4.

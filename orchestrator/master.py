@@ -187,27 +187,29 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None) -> Results:
                 fmus[i].exit_initialization()
             row = [0.0] * pos
             clock = _time.perf_counter
+            steps = [(fmu, fmu.real_writer(in_refs) if in_refs else None, sources, fmu.real_reader(out_refs),
+                      off, count, feedthrough) for fmu, in_refs, sources, out_refs, off, count, feedthrough in plan]
             for k in range(n + 1):
                 t = t0 + k * h
                 # outputs that do not depend on inputs are final right after the step ...
-                for fmu, in_refs, sources, out_refs, off, count, feedthrough in plan:
+                for fmu, write, sources, read, off, count, feedthrough in steps:
                     if not feedthrough:
                         c0 = clock()
-                        row[off:off + count] = fmu.get_reals(out_refs)
+                        row[off:off + count] = read()
                         timing[fmu.name] += clock() - c0
                 # ... the others are read, in order, once their inputs are set at t_k
-                for fmu, in_refs, sources, out_refs, off, count, feedthrough in plan:
-                    if in_refs:
+                for fmu, write, sources, read, off, count, feedthrough in steps:
+                    if write is not None:
                         c0 = clock()
                         fmu.time = t
-                        fmu.set_reals(in_refs, [row[p] for p in sources])
+                        write([row[p] for p in sources])
                         if feedthrough:
-                            row[off:off + count] = fmu.get_reals(out_refs)
+                            row[off:off + count] = read()
                         timing[fmu.name] += clock() - c0
                 rows.append(list(row))
                 times.append(t)
                 if k < n:
-                    for fmu, *_ in plan:
+                    for fmu, *_ in steps:
                         c0 = clock()
                         fmu.do_step(t, h)
                         timing[fmu.name] += clock() - c0

@@ -89,3 +89,20 @@ def test_rk4_agrees_with_tight_adaptive_solution():
                     method="DOP853", rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(theta, sol.y[:3, -1], atol=1e-7)
     assert np.max(np.abs(np.array(theta) - THETA0)) > 1e-2  # it really moved
+
+
+def test_scalar_joint_motion_matches_numpy_kinematics():
+    from components.kinematics import WorkspaceError, joint_acceleration, joint_velocity
+
+    rng = np.random.default_rng(11)
+    model = ScalarModel(P)
+    for _ in range(20):
+        p = np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.6, -0.38)])
+        v, a = rng.normal(0, 0.1, 3), rng.normal(0, 1.0, 3)
+        th, w, acc = model.joint_motion(p, v, a)
+        theta = inverse_kinematics(P, p)
+        np.testing.assert_allclose(th, theta, atol=1e-13)
+        np.testing.assert_allclose(w, joint_velocity(P, theta, v, p), atol=1e-12)
+        np.testing.assert_allclose(acc, joint_acceleration(P, theta, w, a, p), atol=1e-10)
+    with pytest.raises(WorkspaceError, match="-0.9"):
+        model.inverse_kinematics((0.0, 0.0, -0.9))

@@ -180,3 +180,11 @@ def test_unreachable_waypoint_reported_with_sample_index():
     with pytest.raises(WorkspaceError, match="out of reach") as err:
         JointPlan.from_cartesian(P, plan_c, 10)
     assert err.value.index is not None and err.value.point[2] < -0.67
+
+
+def test_lspb_scalar_path_equals_array_path():
+    s = np.linspace(-0.1, 1.1, 241)
+    for s_p in (0.07, 0.3, 0.5):
+        arrays = lspb(s, s_p)
+        for k, x in enumerate(s):
+            assert lspb(float(x), s_p) == pytest.approx(tuple(a[k] for a in arrays), abs=1e-15)
