@@ -109,10 +109,18 @@ def _pairs(fmus: dict, pairs) -> list:
     return out
 
 
-def _check_capabilities(specs, fmus):
+def _check_capabilities(specs, fmus, step: float):
+    """Refuse what an FMU's capability flags forbid: another step than its fixed one,
+    or a second instance of an FMU that allows one per process."""
     seen = {}
     for spec in specs:
         fmu = fmus[spec.name]
+        fixed = fmu.md.defaultExperiment.stepSize if fmu.md.defaultExperiment is not None else None
+        if not fmu.capability("canHandleVariableCommunicationStepSize") and fixed is not None:
+            if abs(float(fixed) - step) > 1e-12 * step:
+                raise ScenarioError(f"FMU '{spec.name}' ({fmu.path.name}) cannot handle a variable communication "
+                                    f"step and declares stepSize = {fixed} s, but the master steps {step!r} s: "
+                                    f"set [master].step_size = {fixed}")
         if fmu.capability("canBeInstantiatedOnlyOncePerProcess"):
             key = fmu.md.guid
             if key in seen:
@@ -135,7 +143,7 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None) -> Results:
             fmus[spec.name] = stack.enter_context(Fmu(path, spec.name))
             if spec.contract:
                 check_contract(fmus[spec.name], spec.contract)
-        _check_capabilities(scenario.fmus, fmus)
+        _check_capabilities(scenario.fmus, fmus, h)
         links = _pairs(fmus, scenario.connections)
         initial = _pairs(fmus, scenario.initial)
         order = [s.name for s in scenario.fmus]

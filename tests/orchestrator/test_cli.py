@@ -70,13 +70,19 @@ def test_compare_combined_lowers_peak_torque_rate(tmp_path, fmu_dir):
     assert (tmp_path / "cartesian" / "results.csv").exists() and (tmp_path / "combined" / "metrics.json").exists()
 
 
-def _renamed_copy(src, dst, drop=None):
-    """A copy of an FMU under another file name, optionally without one variable."""
+def _renamed_copy(src, dst, drop=None, edit=None):
+    """A copy of an FMU under another file name, optionally without one variable or with
+    ``edit(root)`` applied to its modelDescription."""
+    import xml.etree.ElementTree as ET
+
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml" and edit:
+                root = ET.fromstring(data)
+                edit(root)
+                data = ET.tostring(root)
             if item.filename == "modelDescription.xml" and drop:
-                import xml.etree.ElementTree as ET
                 root = ET.fromstring(data)
                 mv = root.find("ModelVariables")
                 for v in list(mv):
@@ -103,6 +109,29 @@ def test_plant_lacking_tau3_is_refused(tmp_path, fmu_paths):
     broken = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "Broken.fmu", drop="tau[3]")
     with pytest.raises(ContractError, match=r"missing input tau\[3\]"):
         run(load_scenario().with_fmu("plant", str(broken)).with_times(stop_time=0.01), fmu_paths)
+
+
+def test_fixed_step_plant_is_refused_at_another_step(tmp_path, fmu_paths):
+    def fixed_step(root):
+        root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", "false")
+        root.insert(2, ET.Element("DefaultExperiment", {"stepSize": "0.001"}))
+
+    import xml.etree.ElementTree as ET
+    plant = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "FixedStep.fmu", edit=fixed_step)
+    with pytest.raises(ScenarioError, match=r"stepSize = 0.001 s, but the master steps 0.0005 s"):
+        run(load_scenario().with_fmu("plant", str(plant)).with_times(stop_time=0.01), fmu_paths)
+
+
+def test_once_per_process_fmu_is_not_instantiated_twice(tmp_path, fmu_paths):
+    def once(root):
+        root.find("CoSimulation").set("canBeInstantiatedOnlyOncePerProcess", "true")
+
+    plant = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "Once.fmu", edit=once)
+    text = DEFAULT_SCENARIO.read_text().replace('fmu = "DeltaPlant"', f'fmu = "{plant}"')
+    text += f'\n[fmus.spare]\nfmu = "{plant}"\n'
+    (tmp_path / "two.toml").write_text(text)
+    with pytest.raises(ScenarioError, match="only once per process"):
+        run(load_scenario(tmp_path / "two.toml").with_times(stop_time=0.01), fmu_paths)
 
 
 def test_fmu_failing_mid_run_is_reported_and_partial_results_kept(tmp_path, fmu_paths, fmu_dir, capsys):
