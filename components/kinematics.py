@@ -63,19 +63,18 @@ def inverse_kinematics(params: RobotParameters, p) -> np.ndarray:
     Uc = -4.0 * z * la
     V = base + 2.0 * e * (d + la) - 2.0 * d * la
     disc = Uc * Uc - 4.0 * K * V
-    bad = ~(disc >= 0.0) | ~np.isfinite(disc)
-    if np.any(bad):
-        flat = np.argwhere(np.any(bad, axis=-1).reshape(-1))[0, 0] if bad.ndim > 1 else None
-        point = p.reshape(-1, 3)[flat if flat is not None else 0]
-        where = "" if flat is None else f" (sample {flat})"
-        raise WorkspaceError(f"point {_fmt(point)}{where} is out of reach of the robot", point, flat)
-    denom = -Uc - np.sqrt(disc)
     with np.errstate(divide="ignore", invalid="ignore"):
+        denom = -Uc - np.sqrt(disc)
         t = 2.0 * V / denom
-    if not np.all(np.isfinite(t)):
-        flat = int(np.argwhere(~np.all(np.isfinite(t), axis=-1).reshape(-1))[0, 0]) if t.ndim > 1 else None
-        point = p.reshape(-1, 3)[flat or 0]
-        raise WorkspaceError(f"point {_fmt(point)} has no elbow-out solution (z must be < 0)", point, flat)
+    # denom < 0 holds for every reachable point below the base (z < 0); it fails (or is
+    # NaN) for a point out of reach (disc < 0) or at or above the base plane
+    bad = ~np.all(denom < 0.0, axis=-1)
+    if np.any(bad):
+        flat = bad.reshape(-1)
+        index = int(np.argmax(flat)) if flat.size > 1 else None
+        point = p.reshape(-1, 3)[index or 0]
+        where = "" if index is None else f" (sample {index})"
+        raise WorkspaceError(f"point {_fmt(point)}{where} is out of reach of the robot", point, index)
     return 2.0 * np.arctan(t)
 
 

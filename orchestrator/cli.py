@@ -13,29 +13,26 @@ from .scenario import ScenarioError, load_scenario
 
 
 class Progress:
-    """A progress bar on stderr: redrawn in place on a terminal, every 10 % otherwise."""
+    """A progress bar on stderr: redrawn in place on a terminal, a line every 10 % otherwise."""
 
     def __init__(self, label: str, stream=None):
         self.label, self.stream = label, stream or sys.stderr
-        self.tty = self.stream.isatty()
-        self.last = -1
+        self.every = 1 if self.stream.isatty() else 10
+        self.shown = -1
         self.t0 = time.perf_counter()
 
     def __call__(self, k: int, n: int):
         pct = 100 * k // max(n, 1)
-        step = 1 if self.tty else 10
-        if pct // step != self.last // step or k == n:
-            if pct == self.last and k != n:
-                return
-            self.last = pct
-            bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-            elapsed = time.perf_counter() - self.t0
-            line = f"{self.label} [{bar}] {pct:3d}% step {k}/{n} {elapsed:5.1f} s"
-            if self.tty:
-                self.stream.write("\r" + line + ("\n" if k == n else ""))
-            else:
-                self.stream.write(line + "\n")
-            self.stream.flush()
+        if pct // self.every == self.shown // self.every and k != n:
+            return
+        self.shown = pct
+        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+        line = f"{self.label} [{bar}] {pct:3d}% step {k}/{n} {time.perf_counter() - self.t0:5.1f} s"
+        if self.every == 1:
+            self.stream.write("\r" + line + ("\n" if k == n else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
 
 
 def _fmu_paths(fmu_dir):
@@ -92,6 +89,7 @@ def _check_planner(scenario):
 
 
 def _run_one(scenario, paths, out_dir: Path, label: str, plots: bool = True):
+    """Run, write results.csv (also when an FMU fails), metrics.json and the plots."""
     from .plots import run_plots
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -111,11 +109,15 @@ def _run_one(scenario, paths, out_dir: Path, label: str, plots: bool = True):
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if plots:
         run_plots(results, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
-    return metrics
+    return metrics, results
+
+
+def _joints(values, scale: float = 1.0, digits: int = 3) -> str:
+    return " ".join(f"{x * scale:9.{digits}f}" for x in values)
 
 
 def _summary(metrics: dict, out_dir: Path) -> str:
-    f = lambda v, s=1.0, d=3: " ".join(f"{x * s:9.{d}f}" for x in v)  # noqa: E731
+    f = _joints
     lines = [f"mode {metrics['mode'] or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms in "
              f"{metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})",
              "                              joint 1   joint 2   joint 3",
@@ -143,7 +145,7 @@ def cmd_run(args):
     scenario = _prepare(args, args.mode)
     paths = _fmu_paths(args.fmu_dir)
     out = Path(args.out)
-    metrics = _run_one(scenario, paths, out, "run")
+    metrics, _ = _run_one(scenario, paths, out, "run")
     print(_summary(metrics, out))
 
 
@@ -155,9 +157,7 @@ def cmd_compare(args):
     runs, metrics = {}, {}
     for mode in ("cartesian", "combined"):
         scenario = _prepare(args, mode)
-        metrics[mode] = _run_one(scenario, paths, out / mode, mode)
-        from .master import Results  # noqa: F401  (results are re-read for the overlay)
-        runs[mode] = _read_results(out / mode / "results.csv", scenario.step_size)
+        metrics[mode], runs[mode] = _run_one(scenario, paths, out / mode, mode)
     reduction = reduction_percent(metrics["cartesian"], metrics["combined"])
     doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,
            "paper": {"reduction_percent": PAPER_REDUCTION_PERCENT}}
@@ -166,19 +166,6 @@ def cmd_compare(args):
     comparison_plots(runs, scenario.metrics, out)
     print(_comparison_table(metrics, reduction))
     print(f"written to {out}/ (comparison.json, comparison.md, compare_*.png, cartesian/, combined/)")
-
-
-def _read_results(path, step):
-    import csv
-
-    import numpy as np
-
-    from .master import Results
-
-    with open(path) as fh:
-        rows = list(csv.reader(fh))
-    data = np.array(rows[1:], dtype=float)
-    return Results(rows[0][1:], data[:, 0], data[:, 1:], step_size_s=step)
 
 
 def _comparison_table(metrics, reduction) -> str:

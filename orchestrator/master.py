@@ -129,106 +129,130 @@ def _check_capabilities(specs, fmus, step: float):
             seen[key] = spec.name
 
 
+@dataclass
+class _Member:
+    """One FMU in the loop: where its inputs come from and where its outputs go in the row."""
+
+    fmu: Fmu
+    input_names: list            #: its connected inputs
+    sources: list                #: row position of the source of each input
+    output_names: list           #: all its outputs, recorded
+    offset: int                  #: position of its first output in the row
+    feedthrough: bool            #: an output depends directly on a connected input
+    read: object = None          #: set once instantiated: () -> list of outputs
+    write: object = None         #: set once instantiated: (values) -> None
+
+
+def _parameters(spec, step: float) -> dict:
+    params = dict(spec.parameters)
+    if spec.step_size_parameter:
+        params[spec.step_size_parameter] = step
+    return params
+
+
+def _wire(scenario: Scenario, fmus: dict):
+    """Check names and causalities and lay out the row; returns (members, initial links, names)."""
+    order = [s.name for s in scenario.fmus]
+    for spec in scenario.fmus:
+        for key in _parameters(spec, scenario.step_size):
+            if key not in fmus[spec.name].variables:
+                raise ScenarioError(f"[fmus.{spec.name}.parameters].{key}: FMU '{spec.name}' "
+                                    f"({fmus[spec.name].path.name}) has no variable '{key}'")
+    links, initial = _pairs(fmus, scenario.connections), _pairs(fmus, scenario.initial)
+    outputs = {i: [v.name for v in f.md.modelVariables if v.causality == "output"] for i, f in fmus.items()}
+    for ia, x, ib, y in links + initial:
+        if x not in outputs[ia]:
+            raise ScenarioError(f"'{ia}.{x}' is not an output of FMU '{ia}'")
+    for ia, x, ib, y in initial:
+        if order.index(ia) >= order.index(ib):
+            raise ScenarioError(f"initial connection {ia}.{x} -> {ib}.{y}: '{ia}' must come before '{ib}' in [fmus]")
+    offsets, pos = {}, 0
+    for i in order:
+        offsets[i], pos = pos, pos + len(outputs[i])
+    members = []
+    for i in order:
+        mine = [(y, offsets[ia] + outputs[ia].index(x)) for ia, x, ib, y in links if ib == i]
+        # missing dependencies mean "depends on every input"
+        feedthrough = bool(mine) and any(u.dependencies is None or u.dependencies for u in fmus[i].md.outputs)
+        members.append(_Member(fmus[i], [y for y, _ in mine], [p for _, p in mine], outputs[i], offsets[i],
+                               feedthrough))
+    return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
+
+
+def _initialise(scenario: Scenario, fmus: dict, members, initial) -> None:
+    """Instantiate, set parameters, then leave initialisation in order, applying initial links."""
+    for spec in scenario.fmus:
+        fmus[spec.name].instantiate(scenario.start_time, scenario.stop_time)
+        for key, value in _parameters(spec, scenario.step_size).items():
+            fmus[spec.name].set(key, value)
+    for m in members:
+        for ia, x, ib, y in initial:
+            if ib == m.fmu.name:
+                m.fmu.set(y, fmus[ia].get(x))
+        m.fmu.exit_initialization()
+        m.read = m.fmu.real_reader(m.fmu.refs(m.output_names))
+        m.write = m.fmu.real_writer(m.fmu.refs(m.input_names)) if m.input_names else None
+
+
+def _exchange(members, row: list, t: float, timing: dict, clock=_time.perf_counter) -> None:
+    """Fill the row at the communication point t (s), in Gauss-Seidel order."""
+    for m in members:  # outputs that depend on no input are final right after the step ...
+        if not m.feedthrough:
+            c0 = clock()
+            row[m.offset:m.offset + len(m.output_names)] = m.read()
+            timing[m.fmu.name] += clock() - c0
+    for m in members:  # ... the others are read once their inputs are set at t
+        if m.write is not None:
+            c0 = clock()
+            m.fmu.time = t
+            m.write([row[p] for p in m.sources])
+            if m.feedthrough:
+                row[m.offset:m.offset + len(m.output_names)] = m.read()
+            timing[m.fmu.name] += clock() - c0
+
+
 def run(scenario: Scenario, fmu_paths: dict, progress=None) -> Results:
     """Run the scenario. ``fmu_paths`` maps built-in FMU names to files.
 
-    Raises ScenarioError (before any step) for wiring problems and CosimError,
-    carrying the partial results, when an FMU fails or the run is interrupted.
+    Raises ScenarioError (before any FMU is instantiated) for wiring problems and
+    CosimError, carrying the partial results, when an FMU fails or the run is
+    interrupted. Every FMU is terminated and freed in all cases.
     """
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     with contextlib.ExitStack() as stack:
         fmus = {}
         for spec in scenario.fmus:
-            path = fmu_paths.get(spec.fmu, spec.fmu)
-            fmus[spec.name] = stack.enter_context(Fmu(path, spec.name))
+            fmus[spec.name] = stack.enter_context(Fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name))
             if spec.contract:
                 check_contract(fmus[spec.name], spec.contract)
         _check_capabilities(scenario.fmus, fmus, h)
-        links = _pairs(fmus, scenario.connections)
-        initial = _pairs(fmus, scenario.initial)
-        order = [s.name for s in scenario.fmus]
-        for spec in scenario.fmus:
-            params = dict(spec.parameters)
-            if spec.step_size_parameter:
-                params[spec.step_size_parameter] = h
-            for key in params:
-                if key not in fmus[spec.name].variables:
-                    raise ScenarioError(f"[fmus.{spec.name}.parameters].{key}: FMU '{spec.name}' "
-                                        f"({fmus[spec.name].path.name}) has no variable '{key}'")
-        outputs = {i: [v.name for v in f.md.modelVariables if v.causality == "output"] for i, f in fmus.items()}
-        names = [f"{i}.{v}" for i in order for v in outputs[i]]
-        offsets, pos = {}, 0
-        for i in order:
-            offsets[i] = pos
-            pos += len(outputs[i])
-        for ia, x, ib, y in links + initial:
-            if x not in outputs[ia]:
-                raise ScenarioError(f"'{ia}.{x}' is not an output of FMU '{ia}'")
-        # per FMU: input value references, the row positions of their sources, and whether any
-        # output depends directly on an input (missing dependencies: assume it does)
-        plan = []
-        for i in order:
-            mine = [(y, offsets[ia] + outputs[ia].index(x)) for ia, x, ib, y in links if ib == i]
-            feedthrough = any(u.dependencies is None or u.dependencies for u in fmus[i].md.outputs)
-            plan.append((fmus[i], fmus[i].refs([y for y, _ in mine]), [p for _, p in mine],
-                         fmus[i].refs(outputs[i]), offsets[i], len(outputs[i]), feedthrough and bool(mine)))
-        rows, times = [], []
-        wall0 = _time.perf_counter()
-        t = t0
-        timing = {i: 0.0 for i in order}
+        members, initial, names = _wire(scenario, fmus)
+        rows, times, timing = [], [], {i: 0.0 for i in fmus}
+        row = [0.0] * len(names)
+        clock = _time.perf_counter
+        wall0, t = clock(), t0
+
+        def results(complete: bool, message: str = "") -> Results:
+            data = np.array(rows).reshape(len(rows), len(names))
+            return Results(names, np.array(times), data, complete, message, clock() - wall0, h, timing)
+
         try:
-            for spec in scenario.fmus:
-                fmu = fmus[spec.name]
-                fmu.instantiate(t0, scenario.stop_time)
-                params = dict(spec.parameters)
-                if spec.step_size_parameter:
-                    params[spec.step_size_parameter] = h
-                for key, value in params.items():
-                    fmu.set(key, value)
-            for i in order:
-                for ia, x, ib, y in initial:
-                    if ib == i:
-                        if order.index(ia) >= order.index(ib):
-                            raise ScenarioError(f"initial connection {ia}.{x} -> {ib}.{y}: '{ia}' must come "
-                                                f"before '{ib}' in [fmus]")
-                        fmus[ib].set(y, fmus[ia].get(x))
-                fmus[i].exit_initialization()
-            row = [0.0] * pos
-            clock = _time.perf_counter
-            steps = [(fmu, fmu.real_writer(in_refs) if in_refs else None, sources, fmu.real_reader(out_refs),
-                      off, count, feedthrough) for fmu, in_refs, sources, out_refs, off, count, feedthrough in plan]
+            _initialise(scenario, fmus, members, initial)
             for k in range(n + 1):
                 t = t0 + k * h
-                # outputs that do not depend on inputs are final right after the step ...
-                for fmu, write, sources, read, off, count, feedthrough in steps:
-                    if not feedthrough:
-                        c0 = clock()
-                        row[off:off + count] = read()
-                        timing[fmu.name] += clock() - c0
-                # ... the others are read, in order, once their inputs are set at t_k
-                for fmu, write, sources, read, off, count, feedthrough in steps:
-                    if write is not None:
-                        c0 = clock()
-                        fmu.time = t
-                        write([row[p] for p in sources])
-                        if feedthrough:
-                            row[off:off + count] = read()
-                        timing[fmu.name] += clock() - c0
+                _exchange(members, row, t, timing)
                 rows.append(list(row))
                 times.append(t)
                 if k < n:
-                    for fmu, *_ in steps:
+                    for m in members:
                         c0 = clock()
-                        fmu.do_step(t, h)
-                        timing[fmu.name] += clock() - c0
+                        m.fmu.do_step(t, h)
+                        timing[m.fmu.name] += clock() - c0
                 if progress is not None:
                     progress(k, n)
-        except (FmuError, KeyboardInterrupt, ScenarioError) as exc:
-            if isinstance(exc, ScenarioError) and not rows:
-                raise
-            message = (f"run interrupted by the user at t = {t:.6g} s" if isinstance(exc, KeyboardInterrupt)
-                       else str(exc))
-            results = Results(names, np.array(times), np.array(rows).reshape(len(rows), pos), False, message,
-                              _time.perf_counter() - wall0, h, timing)
-            raise CosimError(message, results) from None
-        return Results(names, np.array(times), np.array(rows), True, "", _time.perf_counter() - wall0, h, timing)
+        except FmuError as exc:
+            raise CosimError(str(exc), results(False, str(exc))) from None
+        except KeyboardInterrupt:
+            message = f"run interrupted by the user at t = {t:.6g} s"
+            raise CosimError(message, results(False, message)) from None
+        return results(True)

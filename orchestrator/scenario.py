@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
@@ -60,25 +60,22 @@ class Scenario:
 
     def with_parameters(self, instance: str, **values) -> "Scenario":
         """A copy with parameters of one FMU instance changed."""
-        fmus = tuple(FmuSpec(s.name, s.fmu, {**s.parameters, **values}, s.step_size_parameter, s.contract)
-                     if s.name == instance else s for s in self.fmus)
-        self.fmu(instance)
-        return Scenario(fmus, self.connections, self.initial, self.start_time, self.stop_time, self.step_size,
-                        self.metrics, self.source)
+        spec = self.fmu(instance)
+        return self._with_spec(replace(spec, parameters={**spec.parameters, **values}))
 
     def with_fmu(self, instance: str, fmu: str) -> "Scenario":
         """A copy with the FMU file of one instance replaced (e.g. ``--plant``)."""
-        self.fmu(instance)
-        fmus = tuple(FmuSpec(s.name, fmu, s.parameters, s.step_size_parameter, s.contract)
-                     if s.name == instance else s for s in self.fmus)
-        return Scenario(fmus, self.connections, self.initial, self.start_time, self.stop_time, self.step_size,
-                        self.metrics, self.source)
+        return self._with_spec(replace(self.fmu(instance), fmu=fmu))
+
+    def _with_spec(self, new: FmuSpec) -> "Scenario":
+        return replace(self, fmus=tuple(new if s.name == new.name else s for s in self.fmus))
 
     def with_times(self, stop_time=None, step_size=None) -> "Scenario":
-        return Scenario(self.fmus, self.connections, self.initial, self.start_time,
-                        self.stop_time if stop_time is None else _positive("stop_time", stop_time, self.source),
-                        self.step_size if step_size is None else _positive("step_size", step_size, self.source),
-                        self.metrics, self.source)
+        """A copy with another stop time or step (s)."""
+        return replace(self, stop_time=self.stop_time if stop_time is None else _positive("stop_time", stop_time,
+                                                                                          self.source),
+                       step_size=self.step_size if step_size is None else _positive("step_size", step_size,
+                                                                                     self.source))
 
 
 def _positive(key, value, source):

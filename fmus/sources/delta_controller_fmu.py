@@ -36,27 +36,19 @@ class DeltaController(Fmi2Slave):
         self.tau = [0.0, 0.0, 0.0]
         for name, what, unit in (("theta_ref", "reference angle of joint", "rad"), ("theta", "angle of joint", "rad"),
                                  ("tau_ff", "feedforward torque of joint", "N*m")):
-            vec = register_vector(self, name, Fmi2Causality.input, what, unit)
-            for var in list(self.vars.values())[-3:]:
-                var.setter = self._input_setter(vec, var.setter)
-        tau = register_vector(self, "tau", Fmi2Causality.output, "commanded torque of joint", "N*m")
-        for i, var in enumerate(list(self.vars.values())[-3:]):
-            var.getter = lambda i=i: self._output()[i]
-        self._tau_out = tau
+            register_vector(self, name, Fmi2Causality.input, what, unit, on_set=self._invalidate)
+        register_vector(self, "tau", Fmi2Causality.output, "commanded torque of joint", "N*m", read=self._output)
         self._gains = None
         self._state = PIDState()
         self._next = None
         self._time = 0.0
 
-    def _input_setter(self, vec, setter):
-        def set_and_invalidate(value):
-            setter(value)
-            self._next = None
-        return set_and_invalidate
+    def _invalidate(self):
+        self._next = None  # tau is recomputed from the new inputs when next read
 
-    def to_xml(self, model_options=dict()):
+    def to_xml(self, model_options=None):
         deps = {f"tau[{i}]": (f"theta_ref[{i}]", f"theta[{i}]", f"tau_ff[{i}]") for i in (1, 2, 3)}
-        return finish_model_description(super().to_xml(model_options), deps)
+        return finish_model_description(super().to_xml(model_options or {}), deps)
 
     def setup_experiment(self, start_time, *args):
         self._time = float(start_time)
@@ -71,12 +63,12 @@ class DeltaController(Fmi2Slave):
 
     def _output(self):
         if self._gains is None:  # before initialisation ends: the start value
-            return self._tau_out
+            return self.tau
         if self._next is None:
             error = [self.theta_ref[j] - self.theta[j] for j in range(3)]
             self._next = pid_step(self._gains, self._state, error, self.tau_ff)
-            self._tau_out[:] = self._next[0]
-        return self._tau_out
+            self.tau[:] = self._next[0]
+        return self.tau
 
     def do_step(self, current_time, step_size):
         h = self._gains.sample_time

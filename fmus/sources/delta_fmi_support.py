@@ -24,14 +24,23 @@ _ROBOT_UNITS = {
 }
 
 
-def register_vector(slave, name: str, causality, what: str, unit: str, start=None) -> list:
-    """Register ``name[1..3]`` backed by the list attribute ``slave.<name>`` (FMI structured names)."""
+def register_vector(slave, name: str, causality, what: str, unit: str, on_set=None, read=None) -> list:
+    """Register ``name[1..3]`` backed by the list attribute ``slave.<name>`` (FMI structured names).
+
+    ``on_set()`` is called after an input or parameter element is set; ``read()``,
+    if given, returns the list to read outputs from (computed on demand).
+    """
     values = getattr(slave, name)
+    source = read or (lambda: values)
     for i in range(len(values)):
         kwargs = dict(causality=causality, description=f"{what} {i + 1}, {unit}",
-                      getter=lambda i=i: values[i])
+                      getter=lambda i=i: source()[i])
         if causality in (Fmi2Causality.input, Fmi2Causality.parameter):
-            kwargs["setter"] = lambda v, i=i: values.__setitem__(i, v)
+            def setter(v, i=i):
+                values[i] = v
+                if on_set is not None:
+                    on_set()
+            kwargs["setter"] = setter
         if causality == Fmi2Causality.parameter:
             kwargs["variability"] = Fmi2Variability.fixed
         elif causality == Fmi2Causality.output:

@@ -48,8 +48,8 @@ class DeltaPlanner(Fmi2Slave):
         self._reference = None
         self._time = 0.0
 
-    def to_xml(self, model_options=dict()):
-        return finish_model_description(super().to_xml(model_options), {})
+    def to_xml(self, model_options=None):
+        return finish_model_description(super().to_xml(model_options or {}), {})
 
     def setup_experiment(self, start_time, *args):
         self._time = float(start_time)

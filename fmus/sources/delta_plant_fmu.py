@@ -4,6 +4,8 @@ Input tau (N*m) is held constant over each communication step [t, t + h], which
 is integrated with ``substeps`` classical RK4 steps (components.plant). Outputs
 have no direct feedthrough: they are the state at the end of the last step.
 """
+import math
+
 from pythonfmu import Fmi2Causality, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
@@ -37,8 +39,8 @@ class DeltaPlant(Fmi2Slave):
         self._model = None
         self._time = 0.0
 
-    def to_xml(self, model_options=dict()):
-        return finish_model_description(super().to_xml(model_options), {})
+    def to_xml(self, model_options=None):
+        return finish_model_description(super().to_xml(model_options or {}), {})
 
     def setup_experiment(self, start_time, *args):
         self._time = float(start_time)
@@ -50,7 +52,7 @@ class DeltaPlant(Fmi2Slave):
             self._model = ScalarModel(robot_parameters(self))
             init = [(f"theta0[{i + 1}]", v) for i, v in enumerate(self.theta0)]
             init += [(f"omega0[{i + 1}]", v) for i, v in enumerate(self.omega0)]
-            bad = [f"{n} = {v!r}" for n, v in init if not (v == v and abs(v) != float("inf"))]
+            bad = [f"{n} = {v!r}" for n, v in init if not math.isfinite(v)]
             if bad:
                 raise ValueError(f"initial state must be finite: {', '.join(bad)}")
             self._set_state(list(self.theta0), list(self.omega0))

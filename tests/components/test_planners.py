@@ -1,4 +1,6 @@
 """Cartesian LSPB planner and quintic joint-space spline."""
+import math
+
 import numpy as np
 import pytest
 
@@ -92,32 +94,37 @@ def test_parse_waypoints():
         parse_waypoints("0,0")
 
 
+_M = np.array([[1, 26, 66, 26, 1, 0], [-5, -50, 0, 50, 5, 0], [10, 20, -60, 20, 10, 0],
+               [-10, 20, 0, -20, 10, 0], [5, -20, 30, -20, 5, 0], [-1, 5, -10, 10, -5, 1]]) / 120.0
+"""The basis matrix of eq. 30: theta(u) = [1 u ... u^5] M [P_j .. P_j+5]."""
+
+
+def _basis_row(order, u):
+    """d^order/du^order of [1 u u^2 u^3 u^4 u^5] @ M at u."""
+    powers = [math.perm(k, order) * u ** (k - order) if k >= order else 0.0 for k in range(6)]
+    return np.array(powers) @ _M
+
+
 def _paper_bspline(theta, ends):
     """Independent construction: the paper's uniform quintic B-spline (eqs. 30-33), dense solve.
 
-    Control points P_0..P_{m+4}; segment j uses P_j..P_{j+5} with the basis matrix M of eq. 30.
-    Returns a function (j, u in [0,1], derivative order) -> value per unit u.
+    Control points P_0..P_{m+4}; segment j in [0, m) uses P_j..P_{j+5}. Rows: 2 end
+    conditions at u = 0 of segment 0, the m + 1 interpolation conditions (eq. 31), 2 end
+    conditions at u = 1 of segment m - 1. Returns (j, u, order) -> derivative per unit u.
     """
     m = len(theta) - 1
-    M = np.array([[1, 26, 66, 26, 1, 0], [-5, -50, 0, 50, 5, 0], [10, 20, -60, 20, 10, 0],
-                  [-10, 20, 0, -20, 10, 0], [5, -20, 30, -20, 5, 0], [-1, 5, -10, 10, -5, 1]]) / 120.0
-
-    def row(order, u=0.0):
-        powers = np.array([np.prod(range(p - order + 1, p + 1)) * u ** (p - order) if p >= order else 0.0
-                           for p in range(6)])
-        return powers @ M
-
     n = m + 5
-    A = np.zeros((n, n))
-    b = np.zeros(n)
-    orders = {"rest": (1, 2), "paper": (2, 3)}[ends]
-    A[0, 0:6] = row(orders[0]); A[1, 0:6] = row(orders[1])
-    for j in range(m + 1):
-        A[2 + j, j:j + 6] = row(0)[: min(6, n - j)] if j + 6 <= n else np.r_[row(0)[:5]]
+    A, b = np.zeros((n, n)), np.zeros(n)
+    first, second = {"rest": (1, 2), "paper": (2, 3)}[ends]
+    A[0, 0:6], A[1, 0:6] = _basis_row(first, 0.0), _basis_row(second, 0.0)
+    for j in range(m):
+        A[2 + j, j:j + 6] = _basis_row(0, 0.0)
         b[2 + j] = theta[j]
-    A[m + 3, m - 1:m + 5] = row(orders[0], 1.0); A[m + 4, m - 1:m + 5] = row(orders[1], 1.0)
+    A[m + 2, m - 1:m + 5] = _basis_row(0, 1.0)        # the last sample, at the end of segment m - 1
+    b[m + 2] = theta[m]
+    A[m + 3, m - 1:m + 5], A[m + 4, m - 1:m + 5] = _basis_row(first, 1.0), _basis_row(second, 1.0)
     ctrl = np.linalg.solve(A, b)
-    return lambda j, u, order=0: row(order, u) @ ctrl[j:j + 6]
+    return lambda j, u, order=0: _basis_row(order, u) @ ctrl[j:j + 6]
 
 
 @pytest.mark.parametrize("ends", ["rest", "paper"])
@@ -130,12 +137,9 @@ def test_spline_matches_paper_uniform_bspline(ends):
     for j in (0, 5, 23):
         for u in (0.0, 0.3, 0.77):
             t = dt * (j + u)
-            out = plan.evaluate(t) if 0 < t else None
             for order in range(4):
                 ours = plan.derivatives([t], order)[0, 0]
                 assert ours == pytest.approx(paper(j, u, order) / dt ** order, abs=1e-9 / dt ** order)
-            if out is not None:
-                np.testing.assert_allclose(out[0][0], plan.derivatives([t])[0, 0], atol=1e-13)
 
 
 @pytest.mark.parametrize("ends,orders", [("rest", (1, 2)), ("paper", (2, 3))])

@@ -6,7 +6,6 @@ Run in its own process so that libcosim's copy of the FMU library never meets fm
 import json
 import sys
 
-from libcosimpy.CosimEnums import CosimVariableType
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave

@@ -1,7 +1,6 @@
 """The FMUs are self-contained: they run in a fresh venv holding only fmpy and their requirements.txt."""
 import json
 import subprocess
-import sys
 import venv
 import zipfile
 

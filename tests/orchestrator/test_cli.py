@@ -1,6 +1,5 @@
 """The master and the delta-cosim command line, end to end on real FMUs."""
 import json
-import shutil
 import zipfile
 
 import numpy as np
@@ -12,7 +11,7 @@ from components.joint_spline import JointPlan
 from components.parameters import RobotParameters
 from components.pid import PIDGains
 from orchestrator.cli import main
-from orchestrator.master import ContractError, CosimError, run
+from orchestrator.master import ContractError, run
 from orchestrator.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
