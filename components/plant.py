@@ -76,51 +76,76 @@ class ScalarModel:
                 z1 + x * ex[2] + y * ey[2] + h * ez[2])
 
     def _terms(self, th, w, p=None):
-        """Kinematic terms of one pose: (S, p, b, bd, Jx rows, Jxdot w) (eqs. 8-12 as corrected)."""
+        """Kinematic terms of one pose: (S, p, b, bd, Jx rows, Jxdot w) (eqs. 8-12 as corrected).
+
+        Written out per arm: this runs four times per plant step.
+        """
         la = self._la
         S = self._centres(th)
         px, py, pz = self._fk(S) if p is None else p
-        b, cv, bd = [], [], []
-        for i in range(3):
-            sx, sy, sz, s, c = S[i]
-            bi = (px - sx, py - sy, pz - sz)
-            ci = (la * s * self._ux[i], la * s * self._uy[i], la * c)
-            b.append(bi)
-            cv.append(ci)
-            bd.append(bi[0] * ci[0] + bi[1] * ci[1] + bi[2] * ci[2])
-        (a, bb, c), (dd, e, f), (g, h, k) = b
+        (sx0, sy0, sz0, s0, c0), (sx1, sy1, sz1, s1, c1), (sx2, sy2, sz2, s2, c2) = S
+        ux0, ux1, ux2 = self._ux
+        uy0, uy1, uy2 = self._uy
+        w0, w1, w2 = w
+        # b_i = C_i - B_i = p - S_i; c_i = la (sin u_i, cos); bd_i = b_i . c_i
+        a, bb, c = px - sx0, py - sy0, pz - sz0
+        dd, e, f = px - sx1, py - sy1, pz - sz1
+        g, h, k = px - sx2, py - sy2, pz - sz2
+        cx0, cy0, cz0 = la * s0 * ux0, la * s0 * uy0, la * c0
+        cx1, cy1, cz1 = la * s1 * ux1, la * s1 * uy1, la * c1
+        cx2, cy2, cz2 = la * s2 * ux2, la * s2 * uy2, la * c2
+        bd0 = a * cx0 + bb * cy0 + c * cz0
+        bd1 = dd * cx1 + e * cy1 + f * cz1
+        bd2 = g * cx2 + h * cy2 + k * cz2
+        # Qinv = adj(Q) / det
         A, Bc, C = e * k - f * h, f * g - dd * k, dd * h - e * g
-        det = a * A + bb * Bc + c * C
-        # Qinv = adj(Q) / det, row-major
-        qi = ((A / det, (c * h - bb * k) / det, (bb * f - c * e) / det),
-              (Bc / det, (a * k - c * g) / det, (c * dd - a * f) / det),
-              (C / det, (bb * g - a * h) / det, (a * e - bb * dd) / det))
-        # Jx = -Qinv diag(bd): column j is -Qinv[:, j] * bd_j
-        jx = [[-qi[r][j] * bd[j] for j in range(3)] for r in range(3)]
-        xd = [jx[r][0] * w[0] + jx[r][1] * w[1] + jx[r][2] * w[2] for r in range(3)]
-        rr = []
-        for i in range(3):
-            sx, sy, sz, s, cc = S[i]
-            bdot = (xd[0] + cv[i][0] * w[i], xd[1] + cv[i][1] * w[i], xd[2] + cv[i][2] * w[i])
-            cdot = (la * w[i] * cc * self._ux[i], la * w[i] * cc * self._uy[i], -la * w[i] * s)
-            bdd = (bdot[0] * cv[i][0] + bdot[1] * cv[i][1] + bdot[2] * cv[i][2]
-                   + b[i][0] * cdot[0] + b[i][1] * cdot[1] + b[i][2] * cdot[2])
-            rr.append(bdot[0] * xd[0] + bdot[1] * xd[1] + bdot[2] * xd[2] + bdd * w[i])
-        jdw = [-(qi[r][0] * rr[0] + qi[r][1] * rr[1] + qi[r][2] * rr[2]) for r in range(3)]
-        return S, (px, py, pz), b, bd, jx, jdw
+        inv = 1.0 / (a * A + bb * Bc + c * C)
+        q00, q01, q02 = A * inv, (c * h - bb * k) * inv, (bb * f - c * e) * inv
+        q10, q11, q12 = Bc * inv, (a * k - c * g) * inv, (c * dd - a * f) * inv
+        q20, q21, q22 = C * inv, (bb * g - a * h) * inv, (a * e - bb * dd) * inv
+        # Jx = -Qinv diag(bd)
+        j00, j01, j02 = -q00 * bd0, -q01 * bd1, -q02 * bd2
+        j10, j11, j12 = -q10 * bd0, -q11 * bd1, -q12 * bd2
+        j20, j21, j22 = -q20 * bd0, -q21 * bd1, -q22 * bd2
+        xd0 = j00 * w0 + j01 * w1 + j02 * w2
+        xd1 = j10 * w0 + j11 * w1 + j12 * w2
+        xd2 = j20 * w0 + j21 * w1 + j22 * w2
+        # r_i = bdot_i . Xdot + Bdot_ii w_i, bdot_i = Xdot + c_i w_i, cdot_i = la w_i (cos u_i, -sin)
+        bx0, by0, bz0 = xd0 + cx0 * w0, xd1 + cy0 * w0, xd2 + cz0 * w0
+        bx1, by1, bz1 = xd0 + cx1 * w1, xd1 + cy1 * w1, xd2 + cz1 * w1
+        bx2, by2, bz2 = xd0 + cx2 * w2, xd1 + cy2 * w2, xd2 + cz2 * w2
+        l0, l1, l2 = la * w0, la * w1, la * w2
+        r0 = (bx0 * xd0 + by0 * xd1 + bz0 * xd2
+              + (bx0 * cx0 + by0 * cy0 + bz0 * cz0 + l0 * (c0 * (a * ux0 + bb * uy0) - c * s0)) * w0)
+        r1 = (bx1 * xd0 + by1 * xd1 + bz1 * xd2
+              + (bx1 * cx1 + by1 * cy1 + bz1 * cz1 + l1 * (c1 * (dd * ux1 + e * uy1) - f * s1)) * w1)
+        r2 = (bx2 * xd0 + by2 * xd1 + bz2 * xd2
+              + (bx2 * cx2 + by2 * cy2 + bz2 * cz2 + l2 * (c2 * (g * ux2 + h * uy2) - k * s2)) * w2)
+        jdw = [-(q00 * r0 + q01 * r1 + q02 * r2), -(q10 * r0 + q11 * r1 + q12 * r2),
+               -(q20 * r0 + q21 * r1 + q22 * r2)]
+        jx = ((j00, j01, j02), (j10, j11, j12), (j20, j21, j22))
+        return S, (px, py, pz), ((a, bb, c), (dd, e, f), (g, h, k)), (bd0, bd1, bd2), jx, jdw
 
     def acceleration(self, th, w, tau):
-        """thetaddot (rad/s^2) for theta (rad), omega (rad/s), tau (N*m); 3-sequences of floats."""
-        meq = self._meq
+        """thetaddot (rad/s^2) for theta (rad), omega (rad/s), tau (N*m); 3-sequences of floats.
+
+        Solves M thetaddot = tau - G_arm - m_eq Jx^T (Jxdot omega - g_vec) (paper-notes.md).
+        """
+        meq, ieq = self._meq, self._ieq
         S, _, _, _, jx, bias = self._terms(th, w)
-        bias[2] += self._g   # Jxdot thetadot - g_vec
-        rhs = [tau[j] + self._k * S[j][4] - meq * (jx[0][j] * bias[0] + jx[1][j] * bias[1] + jx[2][j] * bias[2])
-               for j in range(3)]
-        m = [[meq * (jx[0][i] * jx[0][j] + jx[1][i] * jx[1][j] + jx[2][i] * jx[2][j]) for j in range(3)]
-             for i in range(3)]
-        for i in range(3):
-            m[i][i] += self._ieq
-        return _solve3(m, rhs)
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = jx
+        b0, b1, b2 = bias[0], bias[1], bias[2] + self._g
+        k = self._k
+        r0 = tau[0] + k * S[0][4] - meq * (j00 * b0 + j10 * b1 + j20 * b2)
+        r1 = tau[1] + k * S[1][4] - meq * (j01 * b0 + j11 * b1 + j21 * b2)
+        r2 = tau[2] + k * S[2][4] - meq * (j02 * b0 + j12 * b1 + j22 * b2)
+        m00 = ieq + meq * (j00 * j00 + j10 * j10 + j20 * j20)
+        m11 = ieq + meq * (j01 * j01 + j11 * j11 + j21 * j21)
+        m22 = ieq + meq * (j02 * j02 + j12 * j12 + j22 * j22)
+        m01 = meq * (j00 * j01 + j10 * j11 + j20 * j21)
+        m02 = meq * (j00 * j02 + j10 * j12 + j20 * j22)
+        m12 = meq * (j01 * j02 + j11 * j12 + j21 * j22)
+        return _solve3(((m00, m01, m02), (m01, m11, m12), (m02, m12, m22)), (r0, r1, r2))
 
     def inverse_kinematics(self, p):
         """theta (rad) of the elbow-out solution for p (m), eq. 7 in its stable form.
@@ -168,25 +193,27 @@ class ScalarModel:
 
         Returns new (theta, omega) as lists of 3 floats.
         """
-        th = [float(v) for v in theta]
-        w = [float(v) for v in omega]
-        tau = [float(v) for v in tau]
+        t0, t1, t2 = (float(v) for v in theta)
+        w0, w1, w2 = (float(v) for v in omega)
+        tau = tuple(float(v) for v in tau)
         dt = h / substeps
+        half, sixth = 0.5 * dt, dt / 6.0
         acc = self.acceleration
         for _ in range(substeps):
-            a1 = acc(th, w, tau)
-            t2 = [th[i] + 0.5 * dt * w[i] for i in range(3)]
-            w2 = [w[i] + 0.5 * dt * a1[i] for i in range(3)]
-            a2 = acc(t2, w2, tau)
-            t3 = [th[i] + 0.5 * dt * w2[i] for i in range(3)]
-            w3 = [w[i] + 0.5 * dt * a2[i] for i in range(3)]
-            a3 = acc(t3, w3, tau)
-            t4 = [th[i] + dt * w3[i] for i in range(3)]
-            w4 = [w[i] + dt * a3[i] for i in range(3)]
-            a4 = acc(t4, w4, tau)
-            th = [th[i] + dt / 6.0 * (w[i] + 2.0 * w2[i] + 2.0 * w3[i] + w4[i]) for i in range(3)]
-            w = [w[i] + dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]) for i in range(3)]
-        return th, w
+            a1 = acc((t0, t1, t2), (w0, w1, w2), tau)
+            v2 = (w0 + half * a1[0], w1 + half * a1[1], w2 + half * a1[2])
+            a2 = acc((t0 + half * w0, t1 + half * w1, t2 + half * w2), v2, tau)
+            v3 = (w0 + half * a2[0], w1 + half * a2[1], w2 + half * a2[2])
+            a3 = acc((t0 + half * v2[0], t1 + half * v2[1], t2 + half * v2[2]), v3, tau)
+            v4 = (w0 + dt * a3[0], w1 + dt * a3[1], w2 + dt * a3[2])
+            a4 = acc((t0 + dt * v3[0], t1 + dt * v3[1], t2 + dt * v3[2]), v4, tau)
+            t0, t1, t2 = (t0 + sixth * (w0 + 2.0 * (v2[0] + v3[0]) + v4[0]),
+                          t1 + sixth * (w1 + 2.0 * (v2[1] + v3[1]) + v4[1]),
+                          t2 + sixth * (w2 + 2.0 * (v2[2] + v3[2]) + v4[2]))
+            w0, w1, w2 = (w0 + sixth * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0]),
+                          w1 + sixth * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1]),
+                          w2 + sixth * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2]))
+        return [t0, t1, t2], [w0, w1, w2]
 
 
 def _solve3(m, r):

@@ -19,6 +19,8 @@ from orchestrator.fmu import Fmu, FmuError
 
 H = 5e-4
 P = RobotParameters()
+SI_UNITS = {"rad", "rad/s", "rad/s^2", "m", "m/s", "m/s^2", "s", "kg", "kg*m^2", "N*m", "N*m/rad",
+            "N*m/(rad*s)", "N*m*s/rad"}
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
 
 
@@ -29,7 +31,8 @@ def test_validation_is_clean_and_state_capability_declared(fmu_paths, name):
         assert fmu.capability("canGetAndSetFMUstate")
         for v in fmu.md.modelVariables:
             if v.type == "Real" and v.causality in ("input", "output", "parameter"):
-                assert "," in (v.description or ""), f"{v.name} has no unit in its description"
+                unit = (v.description or "").rsplit(", ", 1)[-1]
+                assert unit in SI_UNITS, f"{v.name}: description {v.description!r} does not end with an SI unit"
 
 
 @pytest.mark.parametrize("mode", ["combined", "cartesian"])

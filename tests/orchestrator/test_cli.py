@@ -11,7 +11,7 @@ from components.joint_spline import JointPlan
 from components.parameters import RobotParameters
 from components.pid import PIDGains
 from orchestrator.cli import main
-from orchestrator.master import ContractError, run
+from orchestrator.master import ContractError, CosimError, run
 from orchestrator.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
@@ -169,3 +169,15 @@ def test_analyze_prints_margins_and_writes_bode(tmp_path, capsys):
     rows = json.loads((tmp_path / "analysis.json").read_text())
     assert all(1 < r["sampled_gain_margin"] < float("inf") and r["sampled_phase_margin_deg"] > 0 for r in rows)
     assert (tmp_path / "bode.png").exists() and "phase margin" in capsys.readouterr().out
+
+
+def test_interrupt_keeps_partial_results_and_frees_fmus(fmu_paths):
+    def ctrl_c_at_step_100(k, n):
+        if k == 100:
+            raise KeyboardInterrupt
+
+    with pytest.raises(CosimError, match="interrupted by the user at t = 0.05 s") as err:
+        run(load_scenario().with_times(stop_time=1.0), fmu_paths, progress=ctrl_c_at_step_100)
+    assert len(err.value.results.time) == 101 and not err.value.results.complete
+    again = run(load_scenario().with_times(stop_time=0.01), fmu_paths)   # the freed FMUs load again
+    assert again.complete and len(again.time) == 21
