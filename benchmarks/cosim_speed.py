@@ -5,6 +5,8 @@ master itself, and the same experiment run in-process on components/ without FMI
 Run: python benchmarks/cosim_speed.py [--stop-time S]
 """
 import argparse
+import os
+import sys
 import time
 
 from components.cartesian import CartesianPlan, star_waypoints
@@ -45,3 +47,5 @@ def main():
 
 if __name__ == "__main__":
     main()
+    sys.stdout.flush()
+    os._exit(0)  # skip native teardown of the FMU libraries (see orchestrator.cli.entry)

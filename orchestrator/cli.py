@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -273,5 +274,19 @@ def main(argv=None) -> int:
     return 0
 
 
+def entry() -> None:
+    """Console-script entry: run, flush, and leave without native teardown.
+
+    An FMU library (pythonfmu 0.7) has been seen to corrupt the heap while the
+    process exits, after every result was written (about one full run in 15 on
+    our CI machine): glibc then aborts with status 134. All files are closed and
+    the streams flushed here, so skipping the teardown loses nothing.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -1,4 +1,23 @@
+import os
+import sys
+
 import pytest
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config.stash[_STATUS] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """Leave without native teardown once pytest has reported (see orchestrator.cli.entry):
+    the FMU libraries loaded in this process have been seen to abort the exit."""
+    if _STATUS in config.stash:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config.stash[_STATUS])
+
+
+_STATUS = pytest.StashKey[int]()
 
 
 @pytest.fixture(scope="session")
