@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass
-
-import numpy as np
 from math import factorial
 
+import numpy as np
 from scipy.interpolate import BSpline, make_interp_spline
 
 from .cartesian import CartesianPlan, distance_to_polyline
-from .kinematics import WorkspaceError, inverse_kinematics
+from .kinematics import WorkspaceError, forward_kinematics, inverse_kinematics
 from .parameters import ParameterError, RobotParameters
 
 END_CONDITIONS = {"rest": (1, 2), "paper": (2, 3)}
@@ -120,8 +119,6 @@ def path_deviation(params: RobotParameters, plan: JointPlan, waypoints, samples_
     The path is sampled ``samples_per_interval`` times per spline interval; each
     point is compared with the nearest of the polyline's segments.
     """
-    from .kinematics import forward_kinematics
-
     t = np.linspace(plan.t_start, plan.t_end, samples_per_interval * (len(plan.times) - 1) + 1)
     p = forward_kinematics(params, plan.derivatives(t))
     return float(np.max(distance_to_polyline(p, waypoints)))

@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import math
 
-from .kinematics import U
+import numpy as np
+
+from .dynamics import forward_dynamics
+from .kinematics import U, WorkspaceError
 from .parameters import RobotParameters
 
 
@@ -152,8 +155,6 @@ class ScalarModel:
 
         Raises WorkspaceError (carrying the point) when p is out of reach.
         """
-        from .kinematics import WorkspaceError
-
         x, y, z = p
         la, lb, d = self._la, self._lb2, self._d
         base = lb - la * la - (x * x + y * y + z * z) - d * d
@@ -229,9 +230,5 @@ def _solve3(m, r):
 
 def state_derivative(params: RobotParameters, state, tau):
     """d/dt (theta, omega) = (omega, thetaddot) with the numpy reference model (for solve_ivp)."""
-    import numpy as np
-
-    from .dynamics import forward_dynamics
-
     state = np.asarray(state, dtype=float)
     return np.concatenate((state[3:], forward_dynamics(params, state[:3], state[3:], tau)))
