@@ -27,6 +27,7 @@ class JointLoop:
     inertia: float                #: J_i, kg*m^2
     stiffness: float              #: k_i, N*m/rad
     poles: np.ndarray             #: closed-loop poles, continuous (1/s)
+    gain_margin: float            #: continuous, absolute (inf: the phase never crosses -180 deg)
     phase_margin_deg: float       #: continuous, deg
     crossover_rad_s: float        #: gain crossover, rad/s
     bandwidth_rad_s: float        #: closed-loop -3 dB bandwidth, rad/s
@@ -65,16 +66,30 @@ def joint_loop(inertia: float, stiffness: float, kp: float, ki: float, kd: float
     plant = ct.tf([1.0], [inertia, 0.0, stiffness])
     c_s, c_z = pid_transfer_functions(kp, ki, kd, h)
     loop = c_s * plant
-    # The continuous loop's phase only nears -180 deg at the gravity resonance far below
-    # crossover, where python-control reports meaningless gain margins; the gain margin
-    # is taken from the sampled loop, whose hold delay sets the real limit.
     _, pm, _, wc = ct.margin(loop)
+    gm = continuous_gain_margin(loop, inertia, stiffness)
     closed = ct.feedback(loop, 1)
     loop_z = c_z * ct.sample_system(plant, h, method="zoh")
     gm_z, pm_z, _, _ = ct.margin(loop_z)
     return JointLoop(joint, float(inertia), float(stiffness), np.asarray(closed.poles()),
-                     float(pm), float(wc), float(ct.bandwidth(closed)),
+                     gm, float(pm), float(wc), float(ct.bandwidth(closed)),
                      np.asarray(ct.feedback(loop_z, 1).poles()), float(gm_z), float(pm_z))
+
+
+def continuous_gain_margin(loop, inertia: float, stiffness: float) -> float:
+    """Smallest gain margin of the continuous loop, not counting the undamped resonance.
+
+    P = 1/(J s^2 + k) has an undamped pole pair at sqrt(k/J) where the phase jumps
+    by 180 deg with |L| infinite; python-control reports a (meaningless) gain margin
+    of about 0 there. Only true phase crossovers count; inf when there is none.
+    """
+    import control as ct
+
+    gms, _, _, wpc, _, _ = ct.stability_margins(loop, returnall=True)
+    resonance = np.sqrt(stiffness / inertia) if stiffness > 0 else None
+    real = [float(g) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpc))
+            if resonance is None or abs(w - resonance) > 1e-3 * resonance]
+    return min(real) if real else float("inf")
 
 
 def analyse_pid(params: RobotParameters, gains: PIDGains, theta0) -> list:

@@ -196,6 +196,8 @@ def cmd_analyze(args):
     from components.cartesian import parse_waypoints
     from components.kinematics import inverse_kinematics
     from components.parameters import ROBOT_PARAMETER_NAMES, RobotParameters
+    import numpy as np
+
     from components.pid import PIDGains
 
     from .plots import bode_plot
@@ -220,10 +222,11 @@ def cmd_analyze(args):
         print(f"joint {lp.joint}: J = {lp.inertia:.5f} kg*m^2, k = {lp.stiffness:.4f} N*m/rad | continuous: "
               f"poles {', '.join(f'{z.real:.4g}{z.imag:+.3g}j' for z in lp.poles)} 1/s, phase margin "
               f"{lp.phase_margin_deg:.1f} deg at {lp.crossover_rad_s:.1f} rad/s, bandwidth {lp.bandwidth_rad_s:.1f} "
-              f"rad/s | sampled: gain margin {lp.sampled_gain_margin:.2f}, phase margin "
+              f"rad/s, gain margin {lp.gain_margin:.3g} | sampled: gain margin {lp.sampled_gain_margin:.2f}, phase margin "
               f"{lp.sampled_phase_margin_deg:.1f} deg")
         rows.append({"joint": lp.joint, "inertia_kg_m2": lp.inertia, "stiffness_Nm_per_rad": lp.stiffness,
                      "poles_per_s": [[z.real, z.imag] for z in lp.poles],
+                     "gain_margin": lp.gain_margin if np.isfinite(lp.gain_margin) else None,
                      "phase_margin_deg": lp.phase_margin_deg, "crossover_rad_per_s": lp.crossover_rad_s,
                      "bandwidth_rad_per_s": lp.bandwidth_rad_s,
                      "sampled_poles_z": [[z.real, z.imag] for z in lp.sampled_poles],

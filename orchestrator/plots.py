@@ -92,23 +92,29 @@ def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
 
 
 def bode_plot(loops, gains, out_path):
-    """Bode plot of the continuous joint loops L(s) = C(s) P(s)."""
+    """Bode plot of the joint loops L = C P: continuous (solid) and sampled with hold (dashed)."""
     import control as ct
 
     plt = _plt()
     fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    w = np.logspace(-1, 5, 600)
+    h = gains.sample_time
+    w = np.logspace(-1, np.log10(0.8 * np.pi / h), 600)   # up to 80 % of the Nyquist frequency
+    z = ct.tf([1.0, 0.0], [1.0], h)
     for loop in loops:
+        j = loop.joint - 1
         plant = ct.tf([1.0], [loop.inertia, 0.0, loop.stiffness])
         s = ct.tf("s")
-        j = loop.joint - 1
-        c = gains.Kp[j] + gains.Ki[j] / s + gains.Kd[j] * s
-        resp = (c * plant)(1j * w)
-        ax_m.semilogx(w, 20 * np.log10(np.abs(resp)), label=f"joint {loop.joint}")
-        ax_p.semilogx(w, np.degrees(np.unwrap(np.angle(resp))), label=f"joint {loop.joint}")
+        c_s = gains.Kp[j] + gains.Ki[j] / s + gains.Kd[j] * s
+        c_z = gains.Kp[j] + gains.Ki[j] * h * z / (z - 1) + gains.Kd[j] * (z - 1) / (h * z)
+        color = f"C{j}"
+        for resp, style, label in (((c_s * plant)(1j * w), "-", f"joint {loop.joint}"),
+                                   ((c_z * ct.sample_system(plant, h, method="zoh"))(np.exp(1j * w * h)), "--",
+                                    f"joint {loop.joint}, sampled h = {h * 1e3:g} ms")):
+            ax_m.semilogx(w, 20 * np.log10(np.abs(resp)), style, lw=1.0, color=color, label=label)
+            ax_p.semilogx(w, np.degrees(np.unwrap(np.angle(resp))), style, lw=1.0, color=color)
     ax_m.axhline(0, color="k", lw=0.5)
     ax_p.axhline(-180, color="k", lw=0.5)
-    ax_m.set(ylabel="|L| [dB]", title="Open joint loops L = C P")
+    ax_m.set(ylabel="|L| [dB]", title="Open joint loops L = C P (linearised at the start pose)")
     ax_p.set(xlabel="omega [rad/s]", ylabel="phase [deg]")
-    ax_m.legend(fontsize=8)
+    ax_m.legend(fontsize=7, ncol=2)
     return _save(fig, out_path)

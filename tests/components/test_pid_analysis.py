@@ -54,10 +54,22 @@ def test_margins_hand_derived_pd_on_double_integrator():
     J, kp, kd = 0.02, 75.0, 10.0
     w = math.sqrt((kd ** 2 + math.sqrt(kd ** 4 + 4 * J ** 2 * kp ** 2)) / (2 * J ** 2))
     loop = joint_loop(J, 0.0, kp, 0.0, kd, 5e-4)
+    assert loop.gain_margin == math.inf     # the phase of L stays above -180 deg
     assert loop.crossover_rad_s == pytest.approx(w, rel=1e-6)
     assert loop.phase_margin_deg == pytest.approx(math.degrees(math.atan(kd * w / kp)), rel=1e-6)
     # closed-loop poles: J s^2 + kd s + kp = 0
     np.testing.assert_allclose(np.sort_complex(loop.poles), np.sort_complex(np.roots([J, kd, kp])), rtol=1e-8)
+
+
+def test_continuous_gain_margin_of_a_third_order_loop():
+    # L = K / (s (s + 1)^2): phase -180 deg at w = 1, |L(j1)| = K / 2, so GM = 2 / K
+    import control as ct
+
+    from components.analysis import continuous_gain_margin
+
+    K = 0.5
+    loop = ct.tf([K], [1, 2, 1, 0])
+    assert continuous_gain_margin(loop, 1.0, 0.0) == pytest.approx(2.0 / K, rel=1e-6)
 
 
 def test_linearisation_is_the_holding_torque_slope_and_paper_margins_positive():
@@ -69,6 +81,7 @@ def test_linearisation_is_the_holding_torque_slope_and_paper_margins_positive():
     assert stiffness[0] == pytest.approx((holding_torque(P, theta0 + e0)[0] - holding_torque(P, theta0)[0]) / h,
                                          rel=1e-3)
     for loop in analyse_pid(P, PIDGains(), theta0):
+        assert loop.gain_margin == math.inf     # continuous: only the resonance jump, no crossover
         assert np.all(loop.poles.real < 0)
         assert np.all(np.abs(loop.sampled_poles) < 1)
         assert 1.0 < loop.sampled_gain_margin < math.inf
