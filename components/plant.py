@@ -53,7 +53,11 @@ class ScalarModel:
 
     def position(self, th):
         """Platform position (x, y, z) in m for theta (rad): lower three-sphere intersection."""
-        return self._fk(self._centres(th))
+        try:
+            return self._fk(self._centres(th))
+        except ValueError:
+            raise ValueError(f"joint angles theta = ({', '.join(f'{v:.6g}' for v in th)}) rad do not close "
+                             f"the kinematic chains (no assembly)") from None
 
     def _fk(self, S):
         (x1, y1, z1, _, _), (x2, y2, z2, _, _), (x3, y3, z3, _, _) = S

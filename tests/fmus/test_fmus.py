@@ -229,3 +229,15 @@ def test_nan_input_fails_the_step_naming_variable_and_time(fmu_paths, name, var)
             fmu.do_step(H, H)
     text = str(err.value)
     assert var in text and "t = 0.0005 s" in text and "not finite" in text
+
+
+def test_plant_initial_pose_that_cannot_be_assembled_is_named(fmu_paths):
+    with Fmu(fmu_paths["DeltaPlant"], "plant") as fmu:
+        fmu.instantiate(0.0)
+        # with Table 1 every pose closes (lb is long); with lb = 0.2 m the horizontal arms put
+        # the sphere centres 0.275 m from the axis, beyond lb
+        fmu.set("lb", 0.2)
+        for i in (1, 2, 3):
+            fmu.set(f"theta0[{i}]", 0.0)
+        with pytest.raises(FmuError, match=r"theta = \(0, 0, 0\) rad do not close"):
+            fmu.exit_initialization()
