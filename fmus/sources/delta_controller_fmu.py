@@ -14,6 +14,9 @@ from components.pid import PAPER_KD, PAPER_KI, PAPER_KP, PIDGains, PIDState, pid
 from delta_fmi_support import check_finite, fail, finish_model_description, register_parameter, register_vector
 
 
+_INPUT_NAMES = [f"{n}[{j}]" for n in ("theta_ref", "theta", "tau_ff") for j in (1, 2, 3)]
+
+
 class DeltaController(Fmi2Slave):
     author = "delta-cosim"
     description = "Discrete per-joint PID on e = theta_ref - theta, plus feedforward torque"
@@ -77,8 +80,8 @@ class DeltaController(Fmi2Slave):
                      f"differs from sample_time = {h!r} s; set sample_time to the communication step",
                      Fmi2Status.error)
             return False
-        inputs = [(f"{n}[{j + 1}]", getattr(self, n)[j]) for n in ("theta_ref", "theta", "tau_ff") for j in range(3)]
-        if not check_finite(self, inputs, current_time):
+        values = self.theta_ref + self.theta + self.tau_ff
+        if not check_finite(self, zip(_INPUT_NAMES, values), current_time):
             return False
         self._output()
         self._state = self._next[1]

@@ -65,7 +65,7 @@ class DeltaPlant(Fmi2Slave):
         self.omega[:] = omega
 
     def do_step(self, current_time, step_size):
-        if not check_finite(self, [(f"tau[{i + 1}]", v) for i, v in enumerate(self.tau)], current_time):
+        if not check_finite(self, zip(("tau[1]", "tau[2]", "tau[3]"), self.tau), current_time):
             return False
         try:
             theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps)
