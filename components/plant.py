@@ -83,7 +83,7 @@ class ScalarModel:
                 z1 + x * ex[2] + y * ey[2] + h * ez[2])
 
     def _terms(self, th, w, p=None):
-        """Kinematic terms of one pose: (S, p, b, bd, Jx rows, Jxdot w) (eqs. 8-12 as corrected).
+        """Kinematic terms of one pose: (S, Jx rows, Jxdot w) (eqs. 8-12 as corrected).
 
         Written out per arm: this runs four times per plant step.
         """
@@ -131,7 +131,7 @@ class ScalarModel:
         jdw = [-(q00 * r0 + q01 * r1 + q02 * r2), -(q10 * r0 + q11 * r1 + q12 * r2),
                -(q20 * r0 + q21 * r1 + q22 * r2)]
         jx = ((j00, j01, j02), (j10, j11, j12), (j20, j21, j22))
-        return S, (px, py, pz), ((a, bb, c), (dd, e, f), (g, h, k)), (bd0, bd1, bd2), jx, jdw
+        return S, jx, jdw
 
     def acceleration(self, th, w, tau):
         """thetaddot (rad/s^2) for theta (rad), omega (rad/s), tau (N*m); 3-sequences of floats.
@@ -139,7 +139,7 @@ class ScalarModel:
         Solves M thetaddot = tau - G_arm - m_eq Jx^T (Jxdot omega - g_vec) (paper-notes.md).
         """
         meq, ieq = self._meq, self._ieq
-        S, _, _, _, jx, bias = self._terms(th, w)
+        S, jx, bias = self._terms(th, w)
         (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = jx
         b0, b1, b2 = bias[0], bias[1], bias[2] + self._g
         k = self._k
@@ -188,7 +188,7 @@ class ScalarModel:
         bd = [b[i][0] * la * S[i][3] * self._ux[i] + b[i][1] * la * S[i][3] * self._uy[i] + b[i][2] * la * S[i][4]
               for i in range(3)]
         w = [-(b[i][0] * v[0] + b[i][1] * v[1] + b[i][2] * v[2]) / bd[i] for i in range(3)]
-        _, _, _, _, _, jdw = self._terms(th, w, p)
+        _, _, jdw = self._terms(th, w, p)
         r = (a[0] - jdw[0], a[1] - jdw[1], a[2] - jdw[2])
         acc = [-(b[i][0] * r[0] + b[i][1] * r[1] + b[i][2] * r[2]) / bd[i] for i in range(3)]
         return th, w, acc
