@@ -102,6 +102,10 @@ def test_plant_swap_gives_same_results(tmp_path, fmu_paths, fmu_dir):
     assert main(["run", "--stop-time", "0.2", "--plant", str(other), "--out", str(tmp_path / "b"),
                  "--fmu-dir", fmu_dir]) == 0
     assert (tmp_path / "a" / "results.csv").read_text() == (tmp_path / "b" / "results.csv").read_text()
+    # and --plant really is the plant that runs: a broken one given the same way is refused
+    broken = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "Broken.fmu", drop="tau[3]")
+    assert main(["run", "--stop-time", "0.2", "--plant", str(broken), "--out", str(tmp_path / "c"),
+                 "--fmu-dir", fmu_dir]) == 2
 
 
 def test_plant_lacking_tau3_is_refused(tmp_path, fmu_paths):
