@@ -5,8 +5,6 @@ master itself, and the same experiment run in-process on components/ without FMI
 Run: python benchmarks/cosim_speed.py [--stop-time S]
 """
 import argparse
-import os
-import sys
 import time
 
 from components.cartesian import CartesianPlan, star_waypoints
@@ -16,7 +14,9 @@ from components.parameters import RobotParameters
 from components.pid import PIDGains
 from fmus.build import ensure_fmus
 from orchestrator.master import run
+from orchestrator.process import leave
 from orchestrator.scenario import load_scenario
+from orchestrator.timing import Timer
 
 
 def main():
@@ -26,12 +26,13 @@ def main():
     paths = ensure_fmus()
     for mode in ("combined", "cartesian"):
         scenario = load_scenario().with_parameters("planner", mode=mode).with_times(stop_time=args.stop_time)
-        res = run(scenario, paths)
+        timer = Timer()
+        res = run(scenario, paths, instrument=timer.wrap)
         n = scenario.steps
-        in_fmus = sum(res.timing_s.values())
+        in_fmus = sum(timer.seconds.values())
         print(f"[{mode}] co-simulation: {n} steps, wall {res.wall_time_s:.2f} s, "
               f"real-time factor {args.stop_time / res.wall_time_s:.2f}")
-        for name, secs in res.timing_s.items():
+        for name, secs in timer.seconds.items():
             print(f"    {name:<10} {secs / n * 1e6:7.1f} us/step (FMI calls + the FMU's own work)")
         print(f"    {'master':<10} {(res.wall_time_s - in_fmus) / n * 1e6:7.1f} us/step "
               f"(loop, recording, initialisation)")
@@ -47,5 +48,4 @@ def main():
 
 if __name__ == "__main__":
     main()
-    sys.stdout.flush()
-    os._exit(0)  # skip native teardown of the FMU libraries (see orchestrator.cli.entry)
+    leave(0)  # skip native teardown of the FMU libraries (orchestrator.process)

@@ -9,6 +9,7 @@ import numpy as np
 
 from fmus.build import ensure_fmus
 from orchestrator.master import run
+from orchestrator.process import leave
 from orchestrator.scenario import load_scenario
 
 
@@ -23,3 +24,4 @@ def main(stop_time: float = 10.0, fmu_dir="build/fmus"):
 
 if __name__ == "__main__":
     main(float(sys.argv[1]) if len(sys.argv) > 1 else 10.0)
+    leave(0)   # skip the native teardown of the FMU libraries (README, known limitations)

@@ -3,13 +3,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
+from .fmu import FmuFileError
 from .master import CosimError, run
-from .metrics import PAPER_REDUCTION_PERCENT, compute_metrics, reduction_percent
+from .metrics import PAPER_REDUCTION_PERCENT, MetricsObserver, reduction_percent
+from .process import leave
+from .recording import CsvWriter
 from .scenario import ScenarioError, load_scenario
 
 
@@ -42,12 +44,18 @@ def _fmu_paths(fmu_dir):
     return ensure_fmus(fmu_dir)
 
 
-def _waypoints(scenario):
-    from components.cartesian import parse_waypoints
+def _planner_settings(scenario):
+    """The scenario's settings of our planner (None for another planner or invalid settings:
+    the planner's own initialisation reports those)."""
+    from components.parameters import ParameterError
+    from components.planner import PlannerSettings
 
+    spec = next((s for s in scenario.fmus if s.name == "planner"), None)
+    if spec is None or spec.fmu != "DeltaPlanner":
+        return None
     try:
-        return parse_waypoints(str(scenario.fmu("planner").parameters.get("waypoints", "")))
-    except (ScenarioError, ValueError):
+        return PlannerSettings.from_parameters(spec.parameters)
+    except (ParameterError, TypeError, ValueError):
         return None
 
 
@@ -62,55 +70,44 @@ def _prepare(args, mode=None):
         scenario = scenario.with_parameters("planner", mode=mode)
     if getattr(args, "stop_time", None) is not None:
         scenario = scenario.with_times(stop_time=args.stop_time)
-    _check_planner(scenario)
     return scenario
 
 
-def _check_planner(scenario):
-    """Plan once here so that unreachable waypoints stop the run before any FMU starts."""
-    try:
-        spec = scenario.fmu("planner")
-    except ScenarioError:
-        return
-    if spec.fmu != "DeltaPlanner":
-        return
-    from components.cartesian import CartesianPlan, parse_waypoints
-    from components.joint_spline import ik_samples
-    from components.parameters import ParameterError, RobotParameters, ROBOT_PARAMETER_NAMES
+def _every(scenario, output_interval) -> int:
+    """The output interval (s) as a whole number of master steps (1 when not given)."""
+    from components.stepping import whole_steps
 
-    p = spec.parameters
-    try:
-        robot = RobotParameters.from_mapping({k: v for k, v in p.items() if k in ROBOT_PARAMETER_NAMES})
-        plan = CartesianPlan.plan(parse_waypoints(str(p.get("waypoints", ""))), float(p.get("speed", 0.08)),
-                                  float(p.get("acceleration", 1.0)))
-        _, points, _ = plan.interpolation_points(int(p.get("samples_per_segment", 10)))
-        ik_samples(robot, points)
-    except (ParameterError, ValueError) as exc:
-        raise ScenarioError(f"{scenario.source}: [fmus.planner.parameters]: {exc}") from None
+    if output_interval is None:
+        return 1
+    every = whole_steps(output_interval, scenario.step_size)
+    if not every:
+        raise ScenarioError(f"--output-interval {output_interval!r} s must be a positive whole multiple of the "
+                            f"master step {scenario.step_size!r} s")
+    return every
 
 
-def _run_one(scenario, paths, out_dir: Path, label: str, plots: bool = True):
-    """Run, write results.csv (also when an FMU fails), metrics.json and the plots."""
-    from .plots import run_plots
+def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True):
+    """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots."""
+    from .plots import PlotData, run_plots
 
+    every = _every(scenario, output_interval)
     out_dir.mkdir(parents=True, exist_ok=True)
-    mode = str(scenario.fmu("planner").parameters.get("mode", "")) if any(
-        s.name == "planner" for s in scenario.fmus) else ""
+    settings = _planner_settings(scenario)
+    mode = settings.mode if settings is not None else ""
+    waypoints = settings.waypoint_array() if settings is not None else None
+    metrics = MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints)
+    plot_data = PlotData(scenario.metrics, scenario.step_size)
+    observers = [CsvWriter(out_dir / "results.csv", every), metrics, plot_data]
     try:
-        results = run(scenario, paths, Progress(label))
-        failure = None
+        results = run(scenario, paths, Progress(label), observers=observers)
     except CosimError as exc:
-        results, failure = exc.results, exc
-    results.write_csv(out_dir / "results.csv")
-    if failure is not None:
-        (out_dir / "error.txt").write_text(str(failure) + "\n")
-        raise failure
-    waypoints = _waypoints(scenario)
-    metrics = compute_metrics(results, scenario.metrics, mode, waypoints)
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        (out_dir / "error.txt").write_text(str(exc) + "\n")
+        raise
+    summary = metrics.result(results.wall_time_s)
+    (out_dir / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
     if plots:
-        run_plots(results, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
-    return metrics, results
+        run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
+    return summary, plot_data
 
 
 def _joints(values, scale: float = 1.0, digits: int = 3) -> str:
@@ -146,7 +143,7 @@ def cmd_run(args):
     scenario = _prepare(args, args.mode)
     paths = _fmu_paths(args.fmu_dir)
     out = Path(args.out)
-    metrics, _ = _run_one(scenario, paths, out, "run")
+    metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval)
     print(_summary(metrics, out))
 
 
@@ -158,7 +155,7 @@ def cmd_compare(args):
     runs, metrics = {}, {}
     for mode in ("cartesian", "combined"):
         scenario = _prepare(args, mode)
-        metrics[mode], runs[mode] = _run_one(scenario, paths, out / mode, mode)
+        metrics[mode], runs[mode] = _run_one(scenario, paths, out / mode, mode, args.output_interval)
     reduction = reduction_percent(metrics["cartesian"], metrics["combined"])
     doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,
            "paper": {"reduction_percent": PAPER_REDUCTION_PERCENT}}
@@ -192,24 +189,27 @@ def _comparison_table(metrics, reduction) -> str:
 def cmd_analyze(args):
     import warnings
 
-    from components.analysis import analyse_pid
-    from components.cartesian import parse_waypoints
-    from components.kinematics import inverse_kinematics
-    from components.parameters import ROBOT_PARAMETER_NAMES, RobotParameters
     import numpy as np
 
+    from components.analysis import analyse_pid
+    from components.kinematics import inverse_kinematics
+    from components.parameters import ParameterError
     from components.pid import PIDGains
+    from components.planner import PlannerSettings
 
     from .plots import bode_plot
 
     scenario = load_scenario(args.scenario)
-    p, c = scenario.fmu("planner").parameters, scenario.fmu("controller").parameters
-    robot = RobotParameters.from_mapping({k: v for k, v in p.items() if k in ROBOT_PARAMETER_NAMES})
-    gains = PIDGains(tuple(c.get(f"Kp[{i}]", d) for i, d in zip((1, 2, 3), PIDGains().Kp)),
-                     tuple(c.get(f"Ki[{i}]", d) for i, d in zip((1, 2, 3), PIDGains().Ki)),
-                     tuple(c.get(f"Kd[{i}]", d) for i, d in zip((1, 2, 3), PIDGains().Kd)),
-                     scenario.step_size)
-    theta0 = inverse_kinematics(robot, parse_waypoints(str(p.get("waypoints", "")))[0])
+    c = scenario.fmu("controller").parameters
+    try:
+        settings = PlannerSettings.from_parameters(scenario.fmu("planner").parameters)
+        default = PIDGains()
+        gains = PIDGains(*(tuple(c.get(f"{name}[{i}]", d) for i, d in zip((1, 2, 3), getattr(default, name)))
+                           for name in ("Kp", "Ki", "Kd")), sample_time=scenario.step_size)
+    except ParameterError as exc:
+        raise ScenarioError(f"{scenario.source}: {exc}") from None
+    robot = settings.robot
+    theta0 = inverse_kinematics(robot, settings.waypoint_array()[0])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         loops = analyse_pid(robot, gains, theta0)
@@ -252,6 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--plant", help="a plant FMU that meets the plant contract, in place of ours")
         p.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")
         p.add_argument("--stop-time", type=float, help="simulated time in s (overrides the scenario)")
+        p.add_argument("--output-interval", type=float, metavar="S",
+                       help="write a row of results.csv every S seconds, a multiple of the master step "
+                            "(default: every step); the metrics still use every step")
         p.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
         p.set_defaults(func=func)
     a = sub.add_parser("analyze", help="python-control analysis of the scenario's PID at its start pose")
@@ -265,7 +268,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except (ScenarioError, FileNotFoundError) as exc:
+    except (ScenarioError, FmuFileError, FileNotFoundError) as exc:
         print(f"delta-cosim: error: {exc}", file=sys.stderr)
         return 2
     except CosimError as exc:
@@ -278,17 +281,8 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """Console-script entry: run, flush, and leave without native teardown.
-
-    An FMU library (pythonfmu 0.7) has been seen to corrupt the heap while the
-    process exits, after every result was written (about one full run in 15 on
-    our CI machine): glibc then aborts with status 134. All files are closed and
-    the streams flushed here, so skipping the teardown loses nothing.
-    """
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    """Console-script entry: run, then leave without native teardown (:func:`orchestrator.process.leave`)."""
+    leave(main())
 
 
 if __name__ == "__main__":

@@ -1,49 +1,38 @@
 """One FMI 2.0 co-simulation instance driven through fmpy, looked up by variable name.
 
-Every FMI call that fails raises :class:`FmuError`, which names the instance, the
-FMI function, the simulation time and the FMU's own log messages.
+Two layers, as in fmpy itself: fmpy's raw calls below, and this thin wrapper above,
+which is generic: what differs between exporters (where the FMU is extracted,
+whether its library may be unloaded) comes from a :class:`~orchestrator.policy.LoadPolicy`.
+
+* An FMU file that cannot be used (not a zip, no or invalid modelDescription.xml, no
+  binary for this platform, a library that fails to load or to instantiate) raises
+  :class:`FmuFileError`, one line naming the file and the reason.
+* Every FMI call that fails raises :class:`FmuError`, which names the instance, the
+  FMI function, the simulation time and the FMU's own log messages.
 """
 from __future__ import annotations
 
-import atexit
-import ctypes
-import shutil
-import tempfile
+import zipfile
 from pathlib import Path
 
-from fmpy import extract, read_model_description
+from fmpy import calloc, extract, free, platform, read_model_description, sharedLibraryExtension
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
+from .policy import policy_for
+from .process import remove_folder, temporary_folder
+
 _LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype = ctypes.c_void_p
-_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_libc.free.argtypes = [ctypes.c_void_p]
+_FATAL = 4
 
 
-_EXTRACTED = {}
+class FmuFileError(ValueError):
+    """An FMU file cannot be used; the message is one line naming the file and the reason."""
 
-
-def _extracted(path: Path) -> str:
-    """One extraction folder per FMU file and content for the whole process.
-
-    The shared library is then loaded once and never unloaded: pythonfmu's
-    library keeps interpreter state per loaded copy, and loading or unloading
-    many copies in one process has crashed it.
-    """
-    st = path.stat()
-    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    if key not in _EXTRACTED:
-        _EXTRACTED[key] = extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"{path.stem}_"))
-    return _EXTRACTED[key]
-
-
-@atexit.register
-def _remove_extracted():
-    for folder in _EXTRACTED.values():
-        shutil.rmtree(folder, ignore_errors=True)
+    def __init__(self, path, reason: str):
+        super().__init__(f"{path}: {reason}")
+        self.path, self.reason = Path(path), reason
 
 
 class FmuError(RuntimeError):
@@ -58,25 +47,67 @@ class FmuError(RuntimeError):
         self.instance, self.call, self.time, self.log = instance, call, time, list(log)
 
 
+def read_fmu_file(path, interface: str = "coSimulation"):
+    """The model description of the FMU at ``path``, checked for use on this platform.
+
+    ``interface`` is the modelDescription element the caller needs ("coSimulation" or
+    "modelExchange"). Raises :class:`FmuFileError` naming the file and the reason.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FmuFileError(path, "no such file")
+    if not zipfile.is_zipfile(path):
+        raise FmuFileError(path, "not an FMU: the file is not a zip archive")
+    with zipfile.ZipFile(path) as z:
+        names = set(z.namelist())
+    if "modelDescription.xml" not in names:
+        raise FmuFileError(path, "not an FMU: the archive has no modelDescription.xml")
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as exc:   # lxml, fmpy's own checks: the message says what is wrong
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise FmuFileError(path, f"invalid modelDescription.xml: {reason}") from None
+    kind = getattr(md, interface, None)
+    if kind is None:
+        raise FmuFileError(path, f"the FMU does not support {interface} (FMI {md.fmiVersion})")
+    binary = f"binaries/{platform}/{kind.modelIdentifier}{sharedLibraryExtension}"
+    if binary not in names:
+        found = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+        raise FmuFileError(path, f"no binary for this platform ({binary} is missing; the FMU has binaries for "
+                                 f"{', '.join(found) or 'no platform'})")
+    return md
+
+
+_SHARED = {}
+
+
+def _extraction(path: Path, policy) -> tuple:
+    """(folder, owned): a shared extraction per file and content, or a new one owned by the caller."""
+    if not policy.share_extraction:
+        return extract(str(path), unzipdir=temporary_folder(f"{path.stem}_")), True
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _SHARED:
+        _SHARED[key] = extract(str(path), unzipdir=temporary_folder(f"{path.stem}_"))
+    return _SHARED[key], False
+
+
 class Fmu:
     """A loaded FMU instance; use as a context manager so it is always terminated and freed."""
 
     def __init__(self, path, instance_name: str, logging_on: bool = True):
         self.path = Path(path)
-        if not self.path.is_file():
-            raise FileNotFoundError(f"FMU file for '{instance_name}' not found: {self.path}")
         self.name = instance_name
-        self.md = read_model_description(str(self.path), validate=False)
-        if self.md.coSimulation is None:
-            raise FmuError(instance_name, "load", None, f"{self.path.name} does not support co-simulation")
+        self.md = read_fmu_file(self.path)
+        self.policy = policy_for(self.md)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.log = []
-        self._unzip = _extracted(self.path)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._slave = None
+        self._folder, self._owned = None, False
         self._instantiated = self._initialised = self._fatal = False
         self.time = None
         self.logging_on = logging_on
@@ -98,19 +129,31 @@ class Fmu:
         try:
             return fn(*args)
         except FMICallException as exc:
-            if exc.status == 4:
+            if exc.status == _FATAL:
                 self._fatal = True
             raise FmuError(self.name, call, self.time, str(exc), self.log) from None
         except Exception as exc:
             raise FmuError(self.name, call, self.time, repr(exc), self.log) from None
 
+    def _load(self):
+        self._folder, self._owned = _extraction(self.path, self.policy)
+        cs = self.md.coSimulation
+        try:
+            self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._folder,
+                                    modelIdentifier=cs.modelIdentifier, instanceName=self.name)
+        except Exception as exc:
+            raise FmuFileError(self.path, f"its library failed to load: {' '.join(str(exc).split())}") from None
+
     def instantiate(self, start_time: float = 0.0, stop_time=None):
         """Load the library, instantiate, set up the experiment and enter initialisation mode."""
-        cs = self.md.coSimulation
-        self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
-                                modelIdentifier=cs.modelIdentifier, instanceName=self.name)
+        self._load()
         self.time = start_time
-        self._call("fmi2Instantiate", self._slave.instantiate, False, self._callbacks, self.logging_on)
+        try:
+            self._slave.instantiate(False, self._callbacks, self.logging_on)
+        except Exception:
+            said = "; ".join(self.log[-3:])
+            raise FmuFileError(self.path, "fmi2Instantiate failed (returned NULL)"
+                                          + (f": {said}" if said else "")) from None
         self._instantiated = True
         self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
         self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
@@ -120,23 +163,22 @@ class Fmu:
         self._initialised = True
 
     def close(self):
-        """Terminate (if initialised) and free the instance."""
+        """Terminate (if initialised) and free the instance, unless it is fatal (FMI 2.0: no call after
+        fmi2Fatal); unload the library and remove its folder where the policy allows."""
         try:
-            # after fmi2Fatal, pythonfmu 0.7 has already released its Python object and
-            # releases it again in fmi2FreeInstance (a crash later in the process):
-            # a dead instance is left allocated instead
             if self._slave is not None and self._instantiated and not self._fatal:
                 try:
                     if self._initialised:
                         self._slave.terminate()
                 except FMICallException:
                     pass  # a failed instance may refuse to terminate; it is still freed
-                # fmi2FreeInstance without unloading the shared library: pythonfmu's
-                # library tears down its interpreter state when unloaded, which has
-                # crashed later Python code in the same process.
                 self._slave.fmi2FreeInstance(self._slave.component)
+            if self._slave is not None and self._owned and not self._fatal:
+                self._slave.freeLibrary()
         finally:
-            self._slave, self._instantiated, self._initialised = None, False, False
+            if self._owned and self._folder is not None:
+                remove_folder(self._folder)
+            self._slave, self._instantiated, self._initialised, self._folder = None, False, False, None
 
     # --- variables -------------------------------------------------------------------
     def variable(self, name: str):

@@ -5,25 +5,32 @@ reads the outputs that depend on no input (ModelStructure dependencies), then
 goes through the FMUs in scenario order (Gauss-Seidel): it sets each FMU's inputs
 from the latest outputs of their sources and re-reads the outputs of an FMU with
 direct feedthrough, so the controller answers at t_k for inputs at t_k. Then it
-records the row and steps every FMU over [t_k, t_k + h]. Every output of every
-FMU is recorded at every communication point.
+hands the row (every output of every FMU) to the recorder and steps every FMU over
+[t_k, t_k + h]. What is kept of the rows, and how, is the observers' business
+(:mod:`orchestrator.recording`); how long each call takes is a wrapper's
+(:mod:`orchestrator.timing`): neither is woven into the algorithm.
 """
 from __future__ import annotations
 
 import contextlib
-import csv
 import time as _time
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
+from components.stepping import same_step
+
 from .fmu import Fmu, FmuError
+from .recording import MemoryObserver, Recorder, Results
 from .scenario import CONTRACTS, Scenario, ScenarioError
 
 
 class ContractError(ScenarioError):
     """An FMU lacks variables of its contract or has them with the wrong causality."""
+
+
+class InitialisationError(ScenarioError):
+    """An FMU refused its parameters or failed to initialise: the run did not start."""
 
 
 class CosimError(RuntimeError):
@@ -32,44 +39,6 @@ class CosimError(RuntimeError):
     def __init__(self, message: str, results: "Results"):
         super().__init__(message)
         self.results = results
-
-
-@dataclass
-class Results:
-    """Recorded signals: ``time`` (s) and one column per ``instance.variable``."""
-
-    names: list
-    time: np.ndarray
-    data: np.ndarray
-    complete: bool = True
-    error: str = ""
-    wall_time_s: float = 0.0
-    step_size_s: float = 0.0
-    timing_s: dict = field(default_factory=dict)
-
-    def column(self, name: str) -> np.ndarray:
-        try:
-            return self.data[:, self.names.index(name)]
-        except ValueError:
-            raise KeyError(f"no recorded signal {name!r}") from None
-
-    def vector(self, name: str) -> np.ndarray:
-        """``name`` as one column, or ``name[1..n]`` stacked as (rows, n)."""
-        if name in self.names:
-            return self.column(name)[:, None]
-        cols = [n for n in self.names if n.startswith(name + "[")]
-        if not cols:
-            raise KeyError(f"no recorded signal {name!r}")
-        return np.stack([self.column(c) for c in cols], axis=1)
-
-    def write_csv(self, path) -> Path:
-        path = Path(path)
-        with path.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["time"] + self.names)
-            for t, row in zip(self.time, self.data):
-                w.writerow([repr(float(t))] + [repr(float(v)) for v in row])
-        return path
 
 
 def check_contract(fmu: Fmu, contract: str) -> None:
@@ -117,7 +86,7 @@ def _check_capabilities(specs, fmus, step: float):
         fmu = fmus[spec.name]
         fixed = fmu.md.defaultExperiment.stepSize if fmu.md.defaultExperiment is not None else None
         if not fmu.capability("canHandleVariableCommunicationStepSize") and fixed is not None:
-            if abs(float(fixed) - step) > 1e-12 * step:
+            if not same_step(float(fixed), step):
                 raise ScenarioError(f"FMU '{spec.name}' ({fmu.path.name}) cannot handle a variable communication "
                                     f"step and declares stepSize = {fixed} s, but the master steps {step!r} s: "
                                     f"set [master].step_size = {fixed}")
@@ -194,65 +163,77 @@ def _initialise(scenario: Scenario, fmus: dict, members, initial) -> None:
         m.write = m.fmu.real_writer(m.fmu.refs(m.input_names)) if m.input_names else None
 
 
-def _exchange(members, row: list, t: float, timing: dict, clock=_time.perf_counter) -> None:
+def _exchange(members, row: list, t: float) -> None:
     """Fill the row at the communication point t (s), in Gauss-Seidel order."""
     for m in members:  # outputs that depend on no input are final right after the step ...
         if not m.feedthrough:
-            c0 = clock()
             row[m.offset:m.offset + len(m.output_names)] = m.read()
-            timing[m.fmu.name] += clock() - c0
     for m in members:  # ... the others are read once their inputs are set at t
         if m.write is not None:
-            c0 = clock()
             m.fmu.time = t
             m.write([row[p] for p in m.sources])
             if m.feedthrough:
                 row[m.offset:m.offset + len(m.output_names)] = m.read()
-            timing[m.fmu.name] += clock() - c0
 
 
-def run(scenario: Scenario, fmu_paths: dict, progress=None) -> Results:
+def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None) -> Results:
     """Run the scenario. ``fmu_paths`` maps built-in FMU names to files.
 
-    Raises ScenarioError (before any FMU is instantiated) for wiring problems and
-    CosimError, carrying the partial results, when an FMU fails or the run is
-    interrupted. Every FMU is terminated and freed in all cases.
+    ``observers`` receive the rows (:mod:`orchestrator.recording`); by default they are
+    kept in memory and returned in the :class:`Results`. ``instrument(fmu)``, if given,
+    wraps each loaded FMU (e.g. :class:`orchestrator.timing.TimedFmu`).
+
+    Raises ScenarioError before any FMU is instantiated for wiring problems,
+    InitialisationError when an FMU refuses its parameters or fails to initialise
+    (nothing was run), and CosimError, carrying the partial results, when an FMU fails
+    or the run is interrupted. Every FMU is terminated and freed in all cases (except an
+    instance that returned fmi2Fatal, which FMI 2.0 forbids to call again).
     """
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
+    memory = MemoryObserver() if observers is None else None
+    recorder = Recorder([memory] if memory is not None else observers)
     with contextlib.ExitStack() as stack:
         fmus = {}
         for spec in scenario.fmus:
-            fmus[spec.name] = stack.enter_context(Fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name))
+            fmu = stack.enter_context(Fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name))
             if spec.contract:
-                check_contract(fmus[spec.name], spec.contract)
+                check_contract(fmu, spec.contract)
+            fmus[spec.name] = instrument(fmu) if instrument is not None else fmu
         _check_capabilities(scenario.fmus, fmus, h)
         members, initial, names = _wire(scenario, fmus)
-        rows, times, timing = [], [], {i: 0.0 for i in fmus}
         row = [0.0] * len(names)
         clock = _time.perf_counter
         wall0, t = clock(), t0
 
         def results(complete: bool, message: str = "") -> Results:
-            data = np.array(rows).reshape(len(rows), len(names))
-            return Results(names, np.array(times), data, complete, message, clock() - wall0, h, timing)
+            time, data = memory.arrays() if memory is not None else (np.zeros(0), np.zeros((0, len(names))))
+            last = recorder.last_time if recorder.last_time is not None else float("nan")
+            return Results(names, time, data, complete, message, clock() - wall0, h, recorder.rows_seen, last)
 
         try:
             _initialise(scenario, fmus, members, initial)
+        except FmuError as exc:
+            raise InitialisationError(f"the run did not start: {exc}") from None
+        recorder.start(names, n)
+        complete = False
+        try:
             for k in range(n + 1):
                 t = t0 + k * h
-                _exchange(members, row, t, timing)
-                rows.append(list(row))
-                times.append(t)
+                _exchange(members, row, t)
+                recorder.add(k, t, row)
                 if k < n:
                     for m in members:
-                        c0 = clock()
                         m.fmu.do_step(t, h)
-                        timing[m.fmu.name] += clock() - c0
                 if progress is not None:
                     progress(k, n)
+            complete = True
         except FmuError as exc:
+            recorder.finish(False)
             raise CosimError(str(exc), results(False, str(exc))) from None
         except KeyboardInterrupt:
+            recorder.finish(False)
             message = f"run interrupted by the user at t = {t:.6g} s"
             raise CosimError(message, results(False, message)) from None
+        finally:
+            recorder.finish(complete)   # once: flushes what is held, also on an unexpected error
         return results(True)

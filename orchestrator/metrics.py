@@ -1,8 +1,11 @@
 """Tracking metrics from recorded signals (signal statistics only; no robot equations).
 
-Signal names come from the scenario's [metrics] table. Rates are first
-differences over the communication step; the reference jerk is the first
-difference of the reference acceleration.
+Signal names come from the scenario's [metrics] table. The metrics are computed
+on the fly from every row the master produces (:class:`MetricsObserver`), whatever
+the output interval of the results file, without holding the rows. Rates are first
+differences divided by the step of the FMU that produces the signal (a held signal
+then shows its true rate, not a spike); the reference jerk is the first difference
+of the reference acceleration.
 """
 from __future__ import annotations
 
@@ -10,46 +13,139 @@ import numpy as np
 
 from components.cartesian import distance_to_polyline
 
+from .recording import signal_columns
+
 PAPER_REDUCTION_PERCENT = {
     "peak_tracking_error_rad": [10.53, 41.18, 44.44],
     "peak_torque_Nm": [3.5, 11.6, 1.6],
 }
 
 
-def _peak(a):
-    return np.max(np.abs(a), axis=0).tolist()
+class _Peak:
+    """Running max |x| per column."""
+
+    def __init__(self, width):
+        self.value = np.zeros(width)
+
+    def add(self, x):
+        if len(x):
+            self.value = np.maximum(self.value, np.max(np.abs(x), axis=0))
 
 
-def _rms(a):
-    return np.sqrt(np.mean(a * a, axis=0)).tolist()
+class _Rms:
+    """Running root mean square per column."""
+
+    def __init__(self, width):
+        self.sum, self.count = np.zeros(width), 0
+
+    def add(self, x):
+        self.sum += np.sum(x * x, axis=0)
+        self.count += len(x)
+
+    @property
+    def value(self):
+        return np.sqrt(self.sum / self.count) if self.count else np.zeros_like(self.sum)
 
 
-def compute_metrics(results, spec: dict, mode: str = "", waypoints=None) -> dict:
-    """The metrics of one run (lists are per joint 1-3)."""
-    h = results.step_size_s
-    ref, meas = results.vector(spec["reference"]), results.vector(spec["measured"])
-    tau = results.vector(spec["torque"])
-    error = ref - meas
-    out = {
-        "mode": mode,
-        "peak_tracking_error_rad": _peak(error),
-        "rms_tracking_error_rad": _rms(error),
-        "peak_torque_Nm": _peak(tau),
-        "rms_torque_Nm": _rms(tau),
-        "peak_torque_rate_Nm_per_s": _peak(np.diff(tau, axis=0) / h) if len(tau) > 1 else [0.0] * 3,
-    }
-    if "reference_acceleration" in spec:
-        acc = results.vector(spec["reference_acceleration"])
-        out["peak_ref_jerk_rad_per_s3"] = _peak(np.diff(acc, axis=0) / h) if len(acc) > 1 else [0.0] * 3
-    if "reference_position" in spec and waypoints is not None:
-        path = np.stack([results.column(n) for n in spec["reference_position"]], axis=1)
-        out["peak_path_deviation_m"] = float(np.max(distance_to_polyline(path, waypoints)))
-    out["steps"] = len(results.time) - 1
-    out["step_size_s"] = h
-    out["wall_time_s"] = results.wall_time_s
-    simulated = results.time[-1] - results.time[0] if len(results.time) else 0.0
-    out["real_time_factor"] = simulated / results.wall_time_s if results.wall_time_s > 0 else float("inf")
-    return out
+class _PeakRate:
+    """Running max |first difference| / step per column, across chunk boundaries."""
+
+    def __init__(self, width, step):
+        self.peak, self.step, self.previous = _Peak(width), step, None
+
+    def add(self, x):
+        if not len(x):
+            return
+        joined = x if self.previous is None else np.vstack([self.previous, x])
+        self.peak.add(np.diff(joined, axis=0) / self.step)
+        self.previous = x[-1:]
+
+    @property
+    def value(self):
+        return self.peak.value
+
+
+class MetricsObserver:
+    """The metrics of one run, updated from each chunk of rows (lists are per joint 1-3).
+
+    ``steps`` maps an FMU instance name to its communication step (s); signals of an
+    instance not listed use ``step_size``.
+    """
+
+    def __init__(self, spec: dict, step_size: float, mode: str = "", waypoints=None, steps=None):
+        self.spec, self.step_size, self.mode = spec, float(step_size), mode
+        self.waypoints = None if waypoints is None else np.asarray(waypoints, float)
+        self.steps = dict(steps or {})
+        self.rows, self.first_time, self.last_time = 0, None, None
+
+    def _step(self, signal: str) -> float:
+        return self.steps.get(signal.split(".", 1)[0], self.step_size)
+
+    def start(self, names, steps):
+        spec = self.spec
+        col = lambda key: signal_columns(names, spec[key])  # noqa: E731
+        self._ref, self._meas, self._tau = col("reference"), col("measured"), col("torque")
+        width = len(self._ref)
+        self._error_peak, self._error_rms = _Peak(width), _Rms(width)
+        self._tau_peak, self._tau_rms = _Peak(len(self._tau)), _Rms(len(self._tau))
+        self._tau_rate = _PeakRate(len(self._tau), self._step(spec["torque"]))
+        self._acc = col("reference_acceleration") if "reference_acceleration" in spec else None
+        if self._acc is not None:
+            self._jerk = _PeakRate(len(self._acc), self._step(spec["reference_acceleration"]))
+        self._path = None
+        if "reference_position" in spec and self.waypoints is not None:
+            self._path = [names.index(n) for n in spec["reference_position"]]
+            self._deviation = 0.0
+
+    def chunk(self, k, t, rows):
+        error = rows[:, self._ref] - rows[:, self._meas]
+        tau = rows[:, self._tau]
+        self._error_peak.add(error)
+        self._error_rms.add(error)
+        self._tau_peak.add(tau)
+        self._tau_rms.add(tau)
+        self._tau_rate.add(tau)
+        if self._acc is not None:
+            self._jerk.add(rows[:, self._acc])
+        if self._path is not None:
+            self._deviation = max(self._deviation, float(np.max(distance_to_polyline(rows[:, self._path],
+                                                                                     self.waypoints))))
+        self.rows += len(t)
+        self.first_time = float(t[0]) if self.first_time is None else self.first_time
+        self.last_time = float(t[-1])
+
+    def finish(self, complete):
+        pass
+
+    def result(self, wall_time_s: float) -> dict:
+        """The metrics as plain numbers (for metrics.json)."""
+        out = {
+            "mode": self.mode,
+            "peak_tracking_error_rad": self._error_peak.value.tolist(),
+            "rms_tracking_error_rad": self._error_rms.value.tolist(),
+            "peak_torque_Nm": self._tau_peak.value.tolist(),
+            "rms_torque_Nm": self._tau_rms.value.tolist(),
+            "peak_torque_rate_Nm_per_s": self._tau_rate.value.tolist(),
+        }
+        if self._acc is not None:
+            out["peak_ref_jerk_rad_per_s3"] = self._jerk.value.tolist()
+        if self._path is not None:
+            out["peak_path_deviation_m"] = self._deviation
+        out["steps"] = max(self.rows - 1, 0)
+        out["step_size_s"] = self.step_size
+        out["wall_time_s"] = wall_time_s
+        simulated = (self.last_time - self.first_time) if self.rows else 0.0
+        out["real_time_factor"] = simulated / wall_time_s if wall_time_s > 0 else float("inf")
+        return out
+
+
+def compute_metrics(results, spec: dict, mode: str = "", waypoints=None, steps=None) -> dict:
+    """The metrics of a run held in memory (:class:`~orchestrator.recording.Results`)."""
+    obs = MetricsObserver(spec, results.step_size_s, mode, waypoints, steps)
+    obs.start(results.names, len(results.time) - 1)
+    if len(results.time):
+        obs.chunk(np.arange(len(results.time)), results.time, results.data)
+    return obs.result(results.wall_time_s)
 
 
 def reduction_percent(baseline: dict, improved: dict) -> dict:

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .recording import signal_columns
+
 
 def _plt():
     import matplotlib
@@ -22,49 +24,115 @@ def _save(fig, path):
     return Path(path)
 
 
-def run_plots(results, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
+MAX_BUCKETS = 2000
+"""Time buckets a plot keeps per signal: about twice the pixels across a figure."""
+
+
+class PlotData:
+    """What the plots need, thinned while the run goes: per time bucket, the min and max of
+    every signal (so a spike inside a bucket still shows) and the bucket's first row (for
+    the path). Also the tracking error and the reference jerk, computed at full rate
+    before thinning. Memory does not grow with the run.
+    """
+
+    def __init__(self, spec: dict, step_size: float, steps=None, max_buckets: int = MAX_BUCKETS):
+        self.spec, self.step_size, self.max_buckets = spec, float(step_size), int(max_buckets)
+        self.steps = dict(steps or {})
+
+    def start(self, names, steps):
+        self.names = list(names) + ["error[1]", "error[2]", "error[3]"]
+        self._ref = signal_columns(names, self.spec["reference"])
+        self._meas = signal_columns(names, self.spec["measured"])
+        self._acc = (signal_columns(names, self.spec["reference_acceleration"])
+                     if "reference_acceleration" in self.spec else [])
+        if self._acc:
+            self.names += [f"jerk[{j + 1}]" for j in range(len(self._acc))]
+            planner = self.spec["reference_acceleration"].split(".", 1)[0]
+            self._jerk_step = self.steps.get(planner, self.step_size)
+        self.bucket = max(1, -(-(steps + 1) // self.max_buckets))
+        count = -(-(steps + 1) // self.bucket)
+        width = len(self.names)
+        self.lo, self.hi = np.full((count, width), np.inf), np.full((count, width), -np.inf)
+        self.first, self.time = np.full((count, width), np.nan), np.full(count, np.nan)
+        self._previous_acc, self.used = None, 0
+
+    def chunk(self, k, t, rows):
+        parts = [rows, rows[:, self._ref] - rows[:, self._meas]]
+        if self._acc:
+            acc = rows[:, self._acc]
+            before = np.full((1, len(self._acc)), np.nan) if self._previous_acc is None else self._previous_acc
+            parts.append(np.diff(np.vstack([before, acc]), axis=0) / self._jerk_step)
+            self._previous_acc = acc[-1:]
+        x = np.hstack(parts)
+        b = k // self.bucket
+        edges = np.concatenate(([0], np.flatnonzero(np.diff(b)) + 1))
+        ids = b[edges]
+        self.lo[ids] = np.fmin(self.lo[ids], np.fmin.reduceat(x, edges, axis=0))
+        self.hi[ids] = np.fmax(self.hi[ids], np.fmax.reduceat(x, edges, axis=0))
+        starts = k[edges] % self.bucket == 0
+        self.first[ids[starts]] = x[edges[starts]]
+        self.time[ids[starts]] = t[edges[starts]]
+        self.used = int(ids[-1]) + 1
+
+    def finish(self, complete):
+        pass
+
+    def envelope(self, name: str):
+        """(t s, y (points, n)) of a signal: min and max of each bucket, in turn."""
+        cols = signal_columns(self.names, name)
+        n = self.used
+        t, lo, hi = self.time[:n], self.lo[:n, cols], self.hi[:n, cols]
+        lo, hi = np.where(np.isfinite(lo), lo, np.nan), np.where(np.isfinite(hi), hi, np.nan)  # empty: no point
+        if self.bucket == 1:
+            return t, lo
+        return np.repeat(t, 2), np.stack([lo, hi], axis=1).reshape(2 * n, len(cols))
+
+    def sampled(self, names) -> np.ndarray:
+        """The first row of each bucket for the given signals, (buckets, len(names))."""
+        return self.first[:self.used][:, [self.names.index(n) for n in names]]
+
+
+def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
     """Path against the waypoints (Fig. 3), joint tracking (Fig. 4), torques (Fig. 5),
-    tracking error (Fig. 6) and reference jerk."""
+    tracking error (Fig. 6) and reference jerk, from thinned data (:class:`PlotData`)."""
     plt = _plt()
     out_dir = Path(out_dir)
-    t = results.time
-    ref, meas = results.vector(spec["reference"]), results.vector(spec["measured"])
-    tau = results.vector(spec["torque"])
     files = []
     if "position" in spec:
         fig, ax = plt.subplots(figsize=(5.5, 5))
-        p = np.stack([results.column(n) for n in spec["position"]], axis=1)
+        p = data.sampled(spec["position"])
         if waypoints is not None:
             w = np.asarray(waypoints)
             ax.plot(w[:, 0] * 1e3, w[:, 1] * 1e3, "k--o", ms=3, lw=0.8, label="waypoints")
         if "reference_position" in spec:
-            r = np.stack([results.column(n) for n in spec["reference_position"]], axis=1)
+            r = data.sampled(spec["reference_position"])
             ax.plot(r[:, 0] * 1e3, r[:, 1] * 1e3, lw=1.0, label="reference")
         ax.plot(p[:, 0] * 1e3, p[:, 1] * 1e3, lw=1.0, label="platform")
         ax.set(xlabel="x [mm]", ylabel="y [mm]", title=f"End-effector path {label}", aspect="equal")
         ax.legend(fontsize=8)
         files.append(_save(fig, out_dir / "path.png"))
-    for name, data, ylabel, title in (
-            ("tracking.png", (ref, meas), "theta [rad]", "Joint tracking"),
-            ("torque.png", (tau,), "tau [N*m]", "Joint torque"),
-            ("tracking_error.png", (ref - meas,), "error [rad]", "Tracking error theta_ref - theta")):
+    for name, signals, ylabel, title in (
+            ("tracking.png", (spec["reference"], spec["measured"]), "theta [rad]", "Joint tracking"),
+            ("torque.png", (spec["torque"],), "tau [N*m]", "Joint torque"),
+            ("tracking_error.png", ("error",), "error [rad]", "Tracking error theta_ref - theta")):
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        for k, signal in enumerate(signals):
+            t, y = data.envelope(signal)
+            for j, ax in enumerate(axes):
+                ax.plot(t, y[:, j], lw=0.9, label=["reference", "measured"][k] if len(signals) > 1 else None)
         for j, ax in enumerate(axes):
-            for k, series in enumerate(data):
-                ax.plot(t, series[:, j], lw=0.9, label=["reference", "measured"][k] if len(data) > 1 else None)
             ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
             ax.grid(alpha=0.3)
-        if len(data) > 1:
+        if len(signals) > 1:
             axes[0].legend(fontsize=8)
         axes[0].set_title(f"{title} {label}")
         axes[-1].set_xlabel("t [s]")
         files.append(_save(fig, out_dir / name))
     if "reference_acceleration" in spec:
-        acc = results.vector(spec["reference_acceleration"])
-        jerk = np.diff(acc, axis=0) / results.step_size_s
+        t, jerk = data.envelope("jerk")
         fig, ax = plt.subplots(figsize=(8, 3.5))
-        for j in range(3):
-            ax.plot(t[1:], jerk[:, j], lw=0.8, label=f"joint {j + 1}")
+        for j in range(jerk.shape[1]):
+            ax.plot(t, jerk[:, j], lw=0.8, label=f"joint {j + 1}")
         ax.set(xlabel="t [s]", ylabel="jerk [rad/s^3]", title=f"Reference jerk {label}")
         ax.legend(fontsize=8)
         files.append(_save(fig, out_dir / "reference_jerk.png"))
@@ -72,17 +140,16 @@ def run_plots(results, spec: dict, out_dir, waypoints=None, label: str = "") -> 
 
 
 def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
-    """Overlay of the methods' tracking error and torque per joint."""
+    """Overlay of the methods' tracking error and torque per joint ({mode: PlotData})."""
     plt = _plt()
     files = []
-    for name, key, ylabel in (("compare_error.png", "error", "error [rad]"),
-                              ("compare_torque.png", "torque", "tau [N*m]")):
+    for name, signal, ylabel in (("compare_error.png", "error", "error [rad]"),
+                                 ("compare_torque.png", spec["torque"], "tau [N*m]")):
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-        for mode, res in runs.items():
-            data = (res.vector(spec["reference"]) - res.vector(spec["measured"]) if key == "error"
-                    else res.vector(spec["torque"]))
+        for mode, data in runs.items():
+            t, y = data.envelope(signal)
             for j, ax in enumerate(axes):
-                ax.plot(res.time, data[:, j], lw=0.8, label=mode)
+                ax.plot(t, y[:, j], lw=0.8, label=mode)
                 ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
         axes[0].legend(fontsize=8)
         axes[0].set_title("Cartesian-only planning vs combined planning")

@@ -13,6 +13,8 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from components.stepping import whole_steps
+
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
 BUILTIN_FMUS = ("DeltaPlanner", "DeltaController", "DeltaPlant")
 
@@ -50,7 +52,8 @@ class Scenario:
 
     @property
     def steps(self) -> int:
-        return int(round((self.stop_time - self.start_time) / self.step_size))
+        """Master steps from start to stop (a whole number: checked when the scenario is built)."""
+        return whole_steps(self.stop_time - self.start_time, self.step_size)
 
     def fmu(self, name: str) -> FmuSpec:
         for spec in self.fmus:
@@ -72,10 +75,18 @@ class Scenario:
 
     def with_times(self, stop_time=None, step_size=None) -> "Scenario":
         """A copy with another stop time or step (s)."""
-        return replace(self, stop_time=self.stop_time if stop_time is None else _positive("stop_time", stop_time,
-                                                                                          self.source),
-                       step_size=self.step_size if step_size is None else _positive("step_size", step_size,
-                                                                                     self.source))
+        stop = self.stop_time if stop_time is None else _positive("stop_time", stop_time, self.source)
+        step = self.step_size if step_size is None else _positive("step_size", step_size, self.source)
+        _check_whole(self.start_time, stop, step, self.source)
+        return replace(self, stop_time=stop, step_size=step)
+
+
+def _check_whole(start, stop, step, source):
+    if stop <= start:
+        raise ScenarioError(f"{source}: [master].stop_time = {stop!r} must be after start_time = {start!r}")
+    if whole_steps(stop - start, step) is None:
+        raise ScenarioError(f"{source}: stop_time - start_time = {stop - start!r} s is not a whole number of "
+                            f"steps of step_size = {step!r} s")
 
 
 def _positive(key, value, source):
@@ -114,13 +125,12 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     start = master.get("start_time", 0.0)
     if isinstance(start, bool) or not isinstance(start, (int, float)) or not math.isfinite(start):
         raise ScenarioError(f"{source}: [master].start_time = {start!r} must be a finite number")
-    stop = _positive("stop_time", master.get("stop_time", 10.0), source)
-    step = _positive("step_size", master.get("step_size", 5e-4), source)
-    if stop <= start:
-        raise ScenarioError(f"{source}: [master].stop_time = {stop!r} must be after start_time = {start!r}")
-    steps = (stop - start) / step
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-        raise ScenarioError(f"{source}: (stop_time - start_time) / step_size = {steps!r} must be a whole number")
+    for key in ("stop_time", "step_size"):
+        if key not in master:
+            raise ScenarioError(f"{source}: [master].{key} (s) is required")
+    stop = _positive("stop_time", master["stop_time"], source)
+    step = _positive("step_size", master["step_size"], source)
+    _check_whole(float(start), stop, step, source)
     fmus_raw = data.get("fmus")
     if not isinstance(fmus_raw, dict) or not fmus_raw:
         raise ScenarioError(f"{source}: [fmus] must list at least one FMU instance")

@@ -1,6 +1,3 @@
-import os
-import sys
-
 import pytest
 
 
@@ -9,12 +6,11 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
-    """Leave without native teardown once pytest has reported (see orchestrator.cli.entry):
-    the FMU libraries loaded in this process have been seen to abort the exit."""
+    """Leave without native teardown once pytest has reported (orchestrator.process.leave)."""
     if _STATUS in config.stash:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(config.stash[_STATUS])
+        from orchestrator.process import leave
+
+        leave(config.stash[_STATUS])
 
 
 _STATUS = pytest.StashKey[int]()

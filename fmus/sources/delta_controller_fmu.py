@@ -10,7 +10,8 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from components.pid import PAPER_KD, PAPER_KI, PAPER_KP, PIDGains, PIDState, pid_step
+from components.pid import PIDGains, PIDState, pid_step
+from components.stepping import same_step
 from delta_fmi_support import check_finite, fail, finish_model_description, register_parameter, register_vector
 
 
@@ -23,13 +24,14 @@ class DeltaController(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.Kp, self.Ki, self.Kd = list(PAPER_KP), list(PAPER_KI), list(PAPER_KD)
+        defaults = PIDGains()
+        self.Kp, self.Ki, self.Kd = list(defaults.Kp), list(defaults.Ki), list(defaults.Kd)
         register_vector(self, "Kp", Fmi2Causality.parameter, "proportional gain of joint", "N*m/rad")
         register_vector(self, "Ki", Fmi2Causality.parameter, "integral gain of joint", "N*m/(rad*s)")
         register_vector(self, "Kd", Fmi2Causality.parameter, "derivative gain of joint", "N*m*s/rad")
-        self.sample_time = 5e-4
-        self.derivative_filter = 0.0
-        self.torque_limit = 1e30
+        self.sample_time = defaults.sample_time
+        self.derivative_filter = defaults.derivative_filter
+        self.torque_limit = 1e30      # FMI has no inf: 1e30 and above mean no limit
         register_parameter(self, "sample_time", "PID sample time h; every doStep must have this size", "s")
         register_parameter(self, "derivative_filter", "derivative filter time constant Tf (0: none)", "s")
         register_parameter(self, "torque_limit", "torque limit per joint with anti-windup (1e30: none)", "N*m")
@@ -75,7 +77,7 @@ class DeltaController(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         h = self._gains.sample_time
-        if abs(step_size - h) > 1e-9 * h:
+        if not same_step(step_size, h):
             self.log(f"DeltaController '{self.instance_name}': doStep of {step_size!r} s at t = {current_time:.6g} s "
                      f"differs from sample_time = {h!r} s; set sample_time to the communication step",
                      Fmi2Status.error)

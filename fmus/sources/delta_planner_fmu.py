@@ -5,11 +5,20 @@ function of time: after doStep(t, h) the outputs are the references at t + h.
 """
 from pythonfmu import Fmi2Causality, Fmi2Slave
 
-from components.cartesian import CartesianPlan, parse_waypoints
-from components.closed_loop import Reference
-from components.joint_spline import JointPlan
+from components.planner import PlannerSettings
 from delta_fmi_support import (fail, finish_model_description, register_output, register_parameter,
                                register_robot_parameters, register_vector, robot_parameters)
+
+#: the planner's own settings (not the robot's), FMU parameter name -> description
+_SETTINGS = {
+    "waypoints": 'waypoints "x,y,z;x,y,z;..." in m (empty: the paper\'s star)',
+    "speed": "Cartesian cruise speed v, m/s",
+    "acceleration": "Cartesian blend acceleration a, m/s^2",
+    "samples_per_segment": "interpolation points per segment n (integer >= 1)",
+    "mode": '"cartesian" (IK of the LSPB plan) or "combined" (quintic joint spline)',
+    "ends": 'spline end conditions: "rest" (1st, 2nd derivative 0) or "paper" (2nd, 3rd)',
+    "feedforward": 'tau_ff: "none", "hold", "gravity" or "inverse_dynamics"',
+}
 
 
 class DeltaPlanner(Fmi2Slave):
@@ -19,20 +28,10 @@ class DeltaPlanner(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.waypoints = ""
-        self.speed = 0.08
-        self.acceleration = 1.0
-        self.samples_per_segment = 10
-        self.mode = "combined"
-        self.ends = "rest"
-        self.feedforward = "hold"
-        register_parameter(self, "waypoints", 'waypoints "x,y,z;x,y,z;..." in m (empty: the paper\'s star)')
-        register_parameter(self, "speed", "Cartesian cruise speed v", "m/s")
-        register_parameter(self, "acceleration", "Cartesian blend acceleration a", "m/s^2")
-        register_parameter(self, "samples_per_segment", "interpolation points per segment n (integer >= 1)")
-        register_parameter(self, "mode", '"cartesian" (IK of the LSPB plan) or "combined" (quintic joint spline)')
-        register_parameter(self, "ends", 'spline end conditions: "rest" (1st, 2nd derivative 0) or "paper" (2nd, 3rd)')
-        register_parameter(self, "feedforward", 'tau_ff: "none", "hold", "gravity" or "inverse_dynamics"')
+        defaults = PlannerSettings()
+        for name, what in _SETTINGS.items():
+            setattr(self, name, getattr(defaults, name))
+            register_parameter(self, name, what)
         register_robot_parameters(self)
         self.theta_ref = [0.0, 0.0, 0.0]
         self.omega_ref = [0.0, 0.0, 0.0]
@@ -56,17 +55,8 @@ class DeltaPlanner(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            params = robot_parameters(self)
-            plan = CartesianPlan.plan(parse_waypoints(self.waypoints), float(self.speed),
-                                      float(self.acceleration), t_start=self._time)
-            joint = None
-            if self.mode == "combined":
-                joint = JointPlan.from_cartesian(params, plan, int(self.samples_per_segment), self.ends)
-            else:
-                plan.interpolation_points(int(self.samples_per_segment))  # validates n
-                from components.joint_spline import ik_samples
-                ik_samples(params, plan.waypoints)                       # every waypoint reachable
-            self._reference = Reference(params, plan, joint, self.mode, self.feedforward)
+            settings = PlannerSettings(robot=robot_parameters(self), **{n: getattr(self, n) for n in _SETTINGS})
+            self._reference = settings.plan(self._time)
             self._publish(self._time)
         except Exception as exc:
             fail(self, "could not plan", exc, self._time)

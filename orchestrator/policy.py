@@ -1,0 +1,38 @@
+"""How an FMU of a given kind is extracted, loaded and released: the one place for such policy.
+
+The FMI wrapper (:mod:`orchestrator.fmu`) is generic; what differs between FMU
+exporters is decided here and handed to it as a :class:`LoadPolicy`.
+
+* :data:`STANDARD`: each instance gets its own extraction folder; the instance is
+  always freed, its library unloaded and its folder removed when it closes.
+* :data:`PYTHONFMU`: FMUs exported by pythonfmu 0.7 (``generationTool`` starts with
+  "PythonFMU"). Its library keeps interpreter state per loaded copy and loading or
+  unloading many copies in one process has crashed it, so each FMU file is extracted
+  and its library loaded once per process and never unloaded (the folder is removed
+  when the process leaves).
+
+Not policy but the standard, for every FMU: after ``fmi2Fatal`` no function of the
+FMU is called again (FMI 2.0, section 2.1.3), so such an instance is left allocated.
+(pythonfmu 0.7 would release its Python object a second time in ``fmi2FreeInstance``.)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class LoadPolicy:
+    """What the wrapper does with one kind of FMU."""
+
+    name: str                       #: for messages
+    share_extraction: bool          #: one extraction (and library) per FMU file per process, never unloaded
+
+
+STANDARD = LoadPolicy("standard", share_extraction=False)
+PYTHONFMU = LoadPolicy("pythonfmu", share_extraction=True)
+
+
+def policy_for(model_description) -> LoadPolicy:
+    """The policy for an FMU, from its modelDescription's ``generationTool``."""
+    tool = (getattr(model_description, "generationTool", None) or "").strip()
+    return PYTHONFMU if tool.lower().startswith("pythonfmu") else STANDARD

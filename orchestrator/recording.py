@@ -1,0 +1,162 @@
+"""Recording a run as it goes: the master's rows handed to observers in chunks.
+
+The master produces one row per communication point (every output of every FMU,
+in scenario order). A :class:`Recorder` collects the rows and hands them on every
+:data:`CHUNK` rows as numpy arrays to its observers, so nothing holds the whole run
+unless an observer chooses to (:class:`MemoryObserver`, for short runs driven from
+Python). The command line streams to disk with :class:`CsvWriter` and computes its
+metrics and plot data from the same chunks, so memory stays flat however long the
+run (docs/reliability.md).
+
+An observer has ``start(names, steps)``, ``chunk(k, t, rows)`` (step indices,
+times in s, rows) and ``finish(complete)``; the recorder flushes what it holds
+before ``finish``, also when the run fails or is interrupted.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+CHUNK = 4096
+"""Rows held before they are handed to the observers."""
+
+
+def signal_columns(names, name: str) -> list:
+    """Column indices of ``name``: the column itself, or ``name[1..n]`` in order."""
+    if name in names:
+        return [names.index(name)]
+    cols, i = [], 1
+    while f"{name}[{i}]" in names:
+        cols.append(names.index(f"{name}[{i}]"))
+        i += 1
+    if not cols:
+        raise KeyError(f"no recorded signal {name!r}")
+    return cols
+
+
+class Recorder:
+    """Collects rows from the master and hands them to the observers in chunks."""
+
+    def __init__(self, observers, chunk: int = CHUNK):
+        self.observers = list(observers)
+        self.chunk_rows = int(chunk)
+        self._k, self._t, self._rows = [], [], []
+        self.rows_seen = 0
+        self.last_time = None
+        self.finished = False
+
+    def start(self, names: list, steps: int) -> None:
+        """``steps``: the number of steps the run will take (rows = steps + 1)."""
+        for obs in self.observers:
+            obs.start(list(names), steps)
+
+    def add(self, k: int, t: float, row) -> None:
+        self._k.append(k)
+        self._t.append(t)
+        self._rows.append(list(row))
+        if len(self._rows) >= self.chunk_rows:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self._rows:
+            return
+        k, t, rows = np.array(self._k), np.array(self._t), np.array(self._rows, dtype=float)
+        self._k, self._t, self._rows = [], [], []
+        self.rows_seen += len(k)
+        self.last_time = float(t[-1])
+        for obs in self.observers:
+            obs.chunk(k, t, rows)
+
+    def finish(self, complete: bool) -> None:
+        """Flush and tell the observers the run ended (once; later calls do nothing)."""
+        if self.finished:
+            return
+        self.finished = True
+        self.flush()
+        for obs in self.observers:
+            obs.finish(complete)
+
+
+@dataclass
+class Results:
+    """Recorded signals: ``time`` (s) and one column per ``instance.variable``."""
+
+    names: list
+    time: np.ndarray
+    data: np.ndarray
+    complete: bool = True
+    error: str = ""
+    wall_time_s: float = 0.0
+    step_size_s: float = 0.0
+    rows_seen: int = 0                             #: rows the master produced (recorded or not)
+    last_time_s: float = float("nan")              #: time of the last row produced, s
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self.data[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"no recorded signal {name!r}") from None
+
+    def vector(self, name: str) -> np.ndarray:
+        """``name`` as one column, or ``name[1..n]`` stacked as (rows, n)."""
+        return self.data[:, signal_columns(self.names, name)]
+
+
+class MemoryObserver:
+    """Keeps every row in memory (for runs driven from Python and tests)."""
+
+    def __init__(self):
+        self.names, self._t, self._rows = [], [], []
+
+    def start(self, names, steps):
+        self.names = names
+
+    def chunk(self, k, t, rows):
+        self._t.append(t)
+        self._rows.append(rows)
+
+    def finish(self, complete):
+        pass
+
+    def arrays(self):
+        """(time (rows,), data (rows, columns))."""
+        if not self._t:
+            return np.zeros(0), np.zeros((0, len(self.names)))
+        return np.concatenate(self._t), np.concatenate(self._rows)
+
+
+@dataclass
+class CsvWriter:
+    """Streams rows to a CSV file: ``time`` then one column per signal, floats in shortest repr.
+
+    Writes every ``every``-th step (the output interval over the master step) and,
+    at the end or on a failure, the last row produced if it was not written yet.
+    """
+
+    path: Path
+    every: int = 1
+    _file: object = field(default=None, repr=False)
+    _last: tuple = field(default=None, repr=False)
+    rows_written: int = 0
+
+    def start(self, names, steps):
+        self._file = Path(self.path).open("w", newline="\n")
+        self._file.write(",".join(["time"] + list(names)) + "\n")
+
+    def _write(self, t, rows):
+        lines = [",".join(map(repr, [ti] + row)) for ti, row in zip(t.tolist(), rows.tolist())]
+        self._file.write("\n".join(lines) + "\n")
+        self.rows_written += len(lines)
+
+    def chunk(self, k, t, rows):
+        keep = k % self.every == 0
+        if keep.any():
+            self._write(t[keep], rows[keep])
+        self._last = (bool(keep[-1]), t[-1:], rows[-1:])
+
+    def finish(self, complete):
+        if self._last is not None and not self._last[0]:
+            self._write(self._last[1], self._last[2])
+        self._file.close()
