@@ -101,7 +101,8 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     try:
         results = run(scenario, paths, Progress(label), observers=observers)
     except CosimError as exc:
-        (out_dir / "error.txt").write_text(str(exc) + "\n")
+        fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
+        (out_dir / "error.txt").write_text(f"{exc}\nFMU instances: {fate}\n")
         raise
     summary = metrics.result(results.wall_time_s)
     (out_dir / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -272,6 +273,9 @@ def main(argv=None) -> int:
         print(f"delta-cosim: error: {exc}", file=sys.stderr)
         return 2
     except CosimError as exc:
+        if exc.interrupted:
+            print(f"delta-cosim: {exc}\n(partial results were written)", file=sys.stderr)
+            return 130
         print(f"delta-cosim: the co-simulation failed: {exc}\n(partial results were written)", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -111,6 +111,7 @@ class Fmu:
         self._instantiated = self._initialised = self._fatal = False
         self.time = None
         self.logging_on = logging_on
+        self.closed_as = "not instantiated"   #: what close() did, for reports
 
     # --- logging ---------------------------------------------------------------
     def _log_message(self, env, instance, status, category, message):
@@ -142,7 +143,10 @@ class Fmu:
             self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._folder,
                                     modelIdentifier=cs.modelIdentifier, instanceName=self.name)
         except Exception as exc:
-            raise FmuFileError(self.path, f"its library failed to load: {' '.join(str(exc).split())}") from None
+            said = " ".join(str(exc).split())
+            if said.startswith("Failed to load shared library") and ". " in said:
+                said = said.split(". ", 1)[1]      # fmpy's prefix repeats the path that dlerror gives
+            raise FmuFileError(self.path, f"its library failed to load: {said}") from None
 
     def instantiate(self, start_time: float = 0.0, stop_time=None):
         """Load the library, instantiate, set up the experiment and enter initialisation mode."""
@@ -166,10 +170,14 @@ class Fmu:
         """Terminate (if initialised) and free the instance, unless it is fatal (FMI 2.0: no call after
         fmi2Fatal); unload the library and remove its folder where the policy allows."""
         try:
-            if self._slave is not None and self._instantiated and not self._fatal:
+            if self._slave is not None and self._instantiated and self._fatal:
+                self.closed_as = "left allocated after fmi2Fatal"
+            elif self._slave is not None and self._instantiated:
+                self.closed_as = "freed"
                 try:
                     if self._initialised:
                         self._slave.terminate()
+                        self.closed_as = "terminated and freed"
                 except FMICallException:
                     pass  # a failed instance may refuse to terminate; it is still freed
                 self._slave.fmi2FreeInstance(self._slave.component)

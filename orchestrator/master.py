@@ -13,6 +13,7 @@ hands the row (every output of every FMU) to the recorder and steps every FMU ov
 from __future__ import annotations
 
 import contextlib
+import math
 import time as _time
 from dataclasses import dataclass
 
@@ -34,11 +35,15 @@ class InitialisationError(ScenarioError):
 
 
 class CosimError(RuntimeError):
-    """The run stopped early; ``results`` holds what was recorded up to then."""
+    """The run stopped early; ``results`` holds what was recorded up to then.
 
-    def __init__(self, message: str, results: "Results"):
+    ``interrupted``: the user interrupted it (Ctrl-C). ``teardown``: what became of each
+    FMU instance (``Fmu.closed_as``), filled in once they are closed.
+    """
+
+    def __init__(self, message: str, results: "Results", interrupted: bool = False):
         super().__init__(message)
-        self.results = results
+        self.results, self.interrupted, self.teardown = results, interrupted, {}
 
 
 def check_contract(fmu: Fmu, contract: str) -> None:
@@ -163,17 +168,36 @@ def _initialise(scenario: Scenario, fmus: dict, members, initial) -> None:
         m.write = m.fmu.real_writer(m.fmu.refs(m.input_names)) if m.input_names else None
 
 
+def _not_finite(m, values, t: float) -> None:
+    """Raise FmuError naming the first output of ``m`` that is NaN or infinite (if any)."""
+    for name, value in zip(m.output_names, values):
+        if not math.isfinite(value):
+            raise FmuError(m.fmu.name, "fmi2GetReal", t, f"output {name} = {value!r} is not finite", m.fmu.log)
+
+
 def _exchange(members, row: list, t: float) -> None:
-    """Fill the row at the communication point t (s), in Gauss-Seidel order."""
+    """Fill the row at the communication point t (s), in Gauss-Seidel order.
+
+    Every output read is checked: the sum of finite values minus itself is 0, of a NaN
+    or an infinity (or an overflowing sum, then checked value by value) it is not.
+    """
     for m in members:  # outputs that depend on no input are final right after the step ...
         if not m.feedthrough:
-            row[m.offset:m.offset + len(m.output_names)] = m.read()
+            values = m.read()
+            s = sum(values)
+            if s - s:
+                _not_finite(m, values, t)
+            row[m.offset:m.offset + len(m.output_names)] = values
     for m in members:  # ... the others are read once their inputs are set at t
         if m.write is not None:
             m.fmu.time = t
             m.write([row[p] for p in m.sources])
             if m.feedthrough:
-                row[m.offset:m.offset + len(m.output_names)] = m.read()
+                values = m.read()
+                s = sum(values)
+                if s - s:
+                    _not_finite(m, values, t)
+                row[m.offset:m.offset + len(m.output_names)] = values
 
 
 def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None) -> Results:
@@ -189,11 +213,24 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     or the run is interrupted. Every FMU is terminated and freed in all cases (except an
     instance that returned fmi2Fatal, which FMI 2.0 forbids to call again).
     """
+    fmus = {}
+    try:
+        return _run(scenario, fmu_paths, fmus, progress, observers, instrument)
+    except CosimError as exc:
+        exc.teardown = {name: fmu.closed_as for name, fmu in fmus.items()}
+        raise
+
+
+def _interrupted_inside(exc: FmuError) -> bool:
+    """A Ctrl-C that landed in an FMU's own Python code (pythonfmu answers it with fmi2Fatal)."""
+    return any("KeyboardInterrupt" in line for line in exc.log)
+
+
+def _run(scenario, fmu_paths, fmus, progress, observers, instrument) -> Results:
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     memory = MemoryObserver() if observers is None else None
     recorder = Recorder([memory] if memory is not None else observers)
     with contextlib.ExitStack() as stack:
-        fmus = {}
         for spec in scenario.fmus:
             fmu = stack.enter_context(Fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name))
             if spec.contract:
@@ -229,11 +266,15 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
             complete = True
         except FmuError as exc:
             recorder.finish(False)
+            if _interrupted_inside(exc):
+                message = (f"run interrupted by the user at t = {t:.6g} s, inside FMU '{exc.instance}' "
+                           f"({exc.call}), which answered fmi2Fatal")
+                raise CosimError(message, results(False, message), interrupted=True) from None
             raise CosimError(str(exc), results(False, str(exc))) from None
         except KeyboardInterrupt:
             recorder.finish(False)
             message = f"run interrupted by the user at t = {t:.6g} s"
-            raise CosimError(message, results(False, message)) from None
+            raise CosimError(message, results(False, message), interrupted=True) from None
         finally:
             recorder.finish(complete)   # once: flushes what is held, also on an unexpected error
         return results(True)

@@ -1,9 +1,10 @@
 """The master and the delta-cosim command line, end to end on real FMUs."""
 import json
-import zipfile
 
 import numpy as np
 import pytest
+
+from fmu_edit import copy_fmu
 
 from components.cartesian import CartesianPlan, star_waypoints
 from components.closed_loop import Reference, simulate
@@ -69,47 +70,20 @@ def test_compare_combined_lowers_peak_torque_rate(tmp_path, fmu_dir):
     assert (tmp_path / "cartesian" / "results.csv").exists() and (tmp_path / "combined" / "metrics.json").exists()
 
 
-def _renamed_copy(src, dst, drop=None, edit=None):
-    """A copy of an FMU under another file name, optionally without one variable or with
-    ``edit(root)`` applied to its modelDescription."""
-    import xml.etree.ElementTree as ET
-
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "modelDescription.xml" and edit:
-                root = ET.fromstring(data)
-                edit(root)
-                data = ET.tostring(root)
-            if item.filename == "modelDescription.xml" and drop:
-                root = ET.fromstring(data)
-                mv = root.find("ModelVariables")
-                for v in list(mv):
-                    if v.get("name") == drop:
-                        mv.remove(v)
-                ms = root.find("ModelStructure")
-                for section in ms:  # indices shift; keep only the Unknowns of outputs that remain
-                    for u in list(section):
-                        section.remove(u)
-                data = ET.tostring(root)
-            zout.writestr(item, data)
-    return dst
-
-
 def test_plant_swap_gives_same_results(tmp_path, fmu_paths, fmu_dir):
-    other = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "VendorPlant.fmu")
+    other = copy_fmu(fmu_paths["DeltaPlant"], tmp_path / "VendorPlant.fmu")
     assert main(["run", "--stop-time", "0.2", "--out", str(tmp_path / "a"), "--fmu-dir", fmu_dir]) == 0
     assert main(["run", "--stop-time", "0.2", "--plant", str(other), "--out", str(tmp_path / "b"),
                  "--fmu-dir", fmu_dir]) == 0
     assert (tmp_path / "a" / "results.csv").read_text() == (tmp_path / "b" / "results.csv").read_text()
     # and --plant really is the plant that runs: a broken one given the same way is refused
-    broken = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "Broken.fmu", drop="tau[3]")
+    broken = copy_fmu(fmu_paths["DeltaPlant"], tmp_path / "Broken.fmu", drop="tau[3]")
     assert main(["run", "--stop-time", "0.2", "--plant", str(broken), "--out", str(tmp_path / "c"),
                  "--fmu-dir", fmu_dir]) == 2
 
 
 def test_plant_lacking_tau3_is_refused(tmp_path, fmu_paths):
-    broken = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "Broken.fmu", drop="tau[3]")
+    broken = copy_fmu(fmu_paths["DeltaPlant"], tmp_path / "Broken.fmu", drop="tau[3]")
     with pytest.raises(ContractError, match=r"missing input tau\[3\]"):
         run(load_scenario().with_fmu("plant", str(broken)).with_times(stop_time=0.01), fmu_paths)
 
@@ -120,7 +94,7 @@ def test_fixed_step_plant_is_refused_at_another_step(tmp_path, fmu_paths):
         root.insert(2, ET.Element("DefaultExperiment", {"stepSize": "0.001"}))
 
     import xml.etree.ElementTree as ET
-    plant = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "FixedStep.fmu", edit=fixed_step)
+    plant = copy_fmu(fmu_paths["DeltaPlant"], tmp_path / "FixedStep.fmu", edit=fixed_step)
     with pytest.raises(ScenarioError, match=r"stepSize = 0.001 s, but the master steps 0.0005 s"):
         run(load_scenario().with_fmu("plant", str(plant)).with_times(stop_time=0.01), fmu_paths)
 
@@ -129,7 +103,7 @@ def test_once_per_process_fmu_is_not_instantiated_twice(tmp_path, fmu_paths):
     def once(root):
         root.find("CoSimulation").set("canBeInstantiatedOnlyOncePerProcess", "true")
 
-    plant = _renamed_copy(fmu_paths["DeltaPlant"], tmp_path / "Once.fmu", edit=once)
+    plant = copy_fmu(fmu_paths["DeltaPlant"], tmp_path / "Once.fmu", edit=once)
     text = DEFAULT_SCENARIO.read_text().replace('fmu = "DeltaPlant"', f'fmu = "{plant}"')
     text += f'\n[fmus.spare]\nfmu = "{plant}"\n'
     (tmp_path / "two.toml").write_text(text)

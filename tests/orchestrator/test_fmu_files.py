@@ -1,0 +1,53 @@
+"""An FMU file that cannot be used stops the run before it starts: exit 2, one line naming the file and why."""
+import zipfile
+
+import pytest
+from fmu_edit import copy_fmu
+
+from orchestrator.cli import main
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmu_paths):
+    return str(next(iter(fmu_paths.values())).parent)
+
+
+def _not_a_zip(path, plant):
+    path.write_bytes(b"this is not an FMU\n" * 10)
+
+
+def _no_model_description(path, plant):
+    copy_fmu(plant, path, files={"modelDescription.xml": None})
+
+
+def _invalid_xml(path, plant):
+    copy_fmu(plant, path, files={"modelDescription.xml": b"<fmiModelDescription fmiVersion='2.0'><oops>"})
+
+
+def _no_binary(path, plant):
+    with zipfile.ZipFile(plant) as z:
+        binaries = [n for n in z.namelist() if n.startswith("binaries/linux64/")]
+    copy_fmu(plant, path, files={n: None for n in binaries})
+
+
+def _library_does_not_load(path, plant):
+    copy_fmu(plant, path, files={"binaries/linux64/DeltaPlant.so": b"\x7fELF but not really" * 8})
+
+
+@pytest.mark.parametrize("make,reason", [
+    (_not_a_zip, "not a zip archive"),
+    (_no_model_description, "no modelDescription.xml"),
+    (_invalid_xml, "invalid modelDescription.xml"),
+    (_no_binary, "no binary for this platform (binaries/linux64/DeltaPlant.so is missing"),
+    (_library_does_not_load, "its library failed to load"),
+])
+def test_unusable_plant_exits_2_with_one_line(tmp_path, fmu_paths, fmu_dir, capsys, make, reason):
+    plant = tmp_path / "junk.fmu"
+    make(plant, fmu_paths["DeltaPlant"])
+    code = main(["run", "--stop-time", "0.01", "--plant", str(plant), "--out", str(tmp_path / "o"),
+                 "--fmu-dir", fmu_dir])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1, err
+    assert str(plant) in err[0] and reason in err[0], err[0]
+    assert not (tmp_path / "o" / "results.csv").exists()
