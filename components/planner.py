@@ -18,10 +18,13 @@ import numpy as np
 
 from .cartesian import CartesianPlan, parse_waypoints
 from .closed_loop import FEEDFORWARD, Reference
-from .joint_spline import END_CONDITIONS, JointPlan, ik_samples
+from .joint_spline import END_CONDITIONS, JointPlan
+from .kinematics import WorkspaceError, inverse_kinematics
 from .parameters import ROBOT_PARAMETER_NAMES, ParameterError, RobotParameters
 
 MODES = ("combined", "cartesian")
+MAX_SAMPLES_PER_SEGMENT = 10_000
+"""More interpolation points per segment than this is a mistake, not a plan (it would take minutes)."""
 
 
 @dataclass(frozen=True)
@@ -47,8 +50,8 @@ class PlannerSettings:
                     math.isfinite(value) and value > 0.0):
                 raise ParameterError(f"{name}={value!r} must be a finite number > 0")
         n = self.samples_per_segment
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ParameterError(f"samples_per_segment={n!r} must be an integer >= 1")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_SAMPLES_PER_SEGMENT:
+            raise ParameterError(f"samples_per_segment={n!r} must be an integer from 1 to {MAX_SAMPLES_PER_SEGMENT}")
         for name, allowed in (("mode", MODES), ("ends", tuple(END_CONDITIONS)), ("feedforward", FEEDFORWARD)):
             if getattr(self, name) not in allowed:
                 raise ParameterError(f"{name}={getattr(self, name)!r} must be one of {list(allowed)}")
@@ -83,15 +86,33 @@ class PlannerSettings:
     def plan(self, t_start: float = 0.0) -> Reference:
         """Plan the references from t_start (s); raises ParameterError or WorkspaceError naming the value.
 
-        Every interpolation point is checked for reach in both modes; in combined mode
-        they are the spline's samples (eqs. 28-33).
+        Every interpolation point is checked for reach in both modes (an unreachable one is
+        named with its waypoint or segment); in combined mode they are the spline's samples
+        (eqs. 28-33).
         """
         plan = self.cartesian_plan(t_start)
-        joint = None
-        if self.mode == "combined":
-            joint = JointPlan.from_cartesian(self.robot, plan, int(self.samples_per_segment), self.ends)
-        else:
-            _, points, _ = plan.interpolation_points(int(self.samples_per_segment))
-            ik_samples(self.robot, points)
+        n = int(self.samples_per_segment)
+        times, points, segments = plan.interpolation_points(n)
+        try:
+            samples = inverse_kinematics(self.robot, points)
+        except WorkspaceError as exc:
+            raise _where(exc, plan.waypoints, segments, n) from None
+        joint = JointPlan.from_samples(times, samples, self.ends) if self.mode == "combined" else None
         return Reference(self.robot, plan, joint, self.mode, self.feedforward)
+
+
+def _fmt(p) -> str:
+    return "(" + ", ".join(f"{float(c):.6g}" for c in p) + ") m"
+
+
+def _where(exc: WorkspaceError, waypoints, segments, n: int) -> WorkspaceError:
+    """The same error, saying which waypoint, or which segment between two waypoints, is out of reach."""
+    k = exc.index or 0
+    if k % n == 0:
+        where = f"waypoint {k // n} {_fmt(waypoints[k // n])} is out of reach of the robot"
+    else:
+        i = int(segments[k])
+        where = (f"point {_fmt(exc.point)} on the segment from waypoint {i} {_fmt(waypoints[i])} to waypoint "
+                 f"{i + 1} {_fmt(waypoints[i + 1])} is out of reach of the robot")
+    return WorkspaceError(where, exc.point, k)
 

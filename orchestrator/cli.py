@@ -10,7 +10,7 @@ from pathlib import Path
 from .fmu import FmuFileError
 from .master import CosimError, run
 from .metrics import PAPER_REDUCTION_PERCENT, MetricsObserver, reduction_percent
-from .process import leave
+from .process import leave, write_file
 from .recording import CsvWriter
 from .scenario import ScenarioError, load_scenario
 
@@ -102,10 +102,10 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
         results = run(scenario, paths, Progress(label), observers=observers)
     except CosimError as exc:
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
-        (out_dir / "error.txt").write_text(f"{exc}\nFMU instances: {fate}\n")
+        write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")
         raise
     summary = metrics.result(results.wall_time_s)
-    (out_dir / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
     if plots:
         run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
     return summary, plot_data
@@ -160,8 +160,8 @@ def cmd_compare(args):
     reduction = reduction_percent(metrics["cartesian"], metrics["combined"])
     doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,
            "paper": {"reduction_percent": PAPER_REDUCTION_PERCENT}}
-    (out / "comparison.json").write_text(json.dumps(doc, indent=2) + "\n")
-    (out / "comparison.md").write_text(_comparison_table(metrics, reduction))
+    write_file(out / "comparison.json", json.dumps(doc, indent=2) + "\n")
+    write_file(out / "comparison.md", _comparison_table(metrics, reduction))
     comparison_plots(runs, scenario.metrics, out)
     print(_comparison_table(metrics, reduction))
     print(f"written to {out}/ (comparison.json, comparison.md, compare_*.png, cartesian/, combined/)")
@@ -233,7 +233,7 @@ def cmd_analyze(args):
                      "sampled_poles_z": [[z.real, z.imag] for z in lp.sampled_poles],
                      "sampled_gain_margin": lp.sampled_gain_margin,
                      "sampled_phase_margin_deg": lp.sampled_phase_margin_deg})
-    (out / "analysis.json").write_text(json.dumps(rows, indent=2) + "\n")
+    write_file(out / "analysis.json", json.dumps(rows, indent=2) + "\n")
     bode_plot(loops, gains, out / "bode.png")
     print(f"written to {out}/ (analysis.json, bode.png)")
 

@@ -21,7 +21,8 @@ import numpy as np
 
 from components.stepping import same_step
 
-from .fmu import Fmu, FmuError
+from .fmu import Fmu, FmuError, FmuFileError
+from .process import InterruptHolder
 from .recording import MemoryObserver, Recorder, Results
 from .scenario import CONTRACTS, Scenario, ScenarioError
 
@@ -213,24 +214,25 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     or the run is interrupted. Every FMU is terminated and freed in all cases (except an
     instance that returned fmi2Fatal, which FMI 2.0 forbids to call again).
     """
-    fmus = {}
+    fmus, holder = {}, InterruptHolder()
     try:
-        return _run(scenario, fmu_paths, fmus, progress, observers, instrument)
+        results = _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument)
     except CosimError as exc:
         exc.teardown = {name: fmu.closed_as for name, fmu in fmus.items()}
+        exc.interrupted = exc.interrupted or holder.received
         raise
+    if holder.received:   # Ctrl-C while the finished run was wound up: every row is kept all the same
+        raise KeyboardInterrupt
+    return results
 
 
-def _interrupted_inside(exc: FmuError) -> bool:
-    """A Ctrl-C that landed in an FMU's own Python code (pythonfmu answers it with fmi2Fatal)."""
-    return any("KeyboardInterrupt" in line for line in exc.log)
-
-
-def _run(scenario, fmu_paths, fmus, progress, observers, instrument) -> Results:
+def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> Results:
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     memory = MemoryObserver() if observers is None else None
     recorder = Recorder([memory] if memory is not None else observers)
     with contextlib.ExitStack() as stack:
+        stack.callback(holder.release)   # runs last, once every FMU is closed
+        holder.watch()
         for spec in scenario.fmus:
             fmu = stack.enter_context(Fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name))
             if spec.contract:
@@ -249,8 +251,17 @@ def _run(scenario, fmu_paths, fmus, progress, observers, instrument) -> Results:
 
         try:
             _initialise(scenario, fmus, members, initial)
-        except FmuError as exc:
+        except (FmuError, FmuFileError) as exc:
+            holder.hold()
+            if holder.received:   # the interrupt landed inside an FMU's own code
+                message = f"interrupted by the user before the run started, inside {exc}".splitlines()[0]
+                raise CosimError(message, results(False, message), interrupted=True) from None
+            if isinstance(exc, FmuFileError):
+                raise
             raise InitialisationError(f"the run did not start: {exc}") from None
+        except KeyboardInterrupt:
+            holder.hold()
+            raise
         recorder.start(names, n)
         complete = False
         try:
@@ -265,16 +276,19 @@ def _run(scenario, fmu_paths, fmus, progress, observers, instrument) -> Results:
                     progress(k, n)
             complete = True
         except FmuError as exc:
+            holder.hold()
             recorder.finish(False)
-            if _interrupted_inside(exc):
+            if holder.received:   # the interrupt landed inside the FMU's own code
                 message = (f"run interrupted by the user at t = {t:.6g} s, inside FMU '{exc.instance}' "
                            f"({exc.call}), which answered fmi2Fatal")
                 raise CosimError(message, results(False, message), interrupted=True) from None
             raise CosimError(str(exc), results(False, str(exc))) from None
         except KeyboardInterrupt:
+            holder.hold()
             recorder.finish(False)
             message = f"run interrupted by the user at t = {t:.6g} s"
             raise CosimError(message, results(False, message), interrupted=True) from None
         finally:
+            holder.hold()               # from here to the last FMU closed, Ctrl-C is noted, not raised
             recorder.finish(complete)   # once: flushes what is held, also on an unexpected error
         return results(True)

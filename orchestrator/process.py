@@ -5,6 +5,9 @@ One home for two workarounds that concern the whole process rather than one FMU:
 * :func:`temporary_folder` makes a folder (for an FMU's extraction) that is removed
   when the FMU is done with it or, at the latest, when the process leaves through
   :func:`leave` or normally (``atexit``).
+* :class:`InterruptHolder` holds Ctrl-C back while a run is being wound up (results
+  flushed, FMUs terminated and freed), so that an interrupt at any moment never loses
+  rows or leaves an FMU half closed.
 * :func:`leave` ends the process without native teardown. pythonfmu 0.7's library
   has been seen to corrupt the heap while a process that used it exits, after every
   result was written (see README, known limitations); glibc then aborts with status
@@ -16,8 +19,10 @@ from __future__ import annotations
 import atexit
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 
 _FOLDERS: set = set()
 
@@ -40,6 +45,53 @@ def remove_all_folders() -> None:
     """Remove every folder still registered (runs at a normal exit and in :func:`leave`)."""
     for folder in list(_FOLDERS):
         remove_folder(folder)
+
+
+class InterruptHolder:
+    """Ctrl-C (SIGINT) during a run: raised while the run goes (:meth:`watch`), noted but not raised
+    while it is wound up (:meth:`hold`), the previous handler back at :meth:`release`.
+
+    ``received`` tells whether an interrupt arrived at all. It matters because an interrupt
+    that lands inside an FMU's own Python code (pythonfmu) surfaces as that FMU's fmi2Fatal,
+    often with no word of the interrupt in its log. Only the main thread can set signal
+    handlers; elsewhere (a worker thread) this does nothing.
+    """
+
+    def __init__(self):
+        self.received, self._previous = False, None
+
+    def _install(self, handler) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        previous = signal.signal(signal.SIGINT, handler)
+        if self._previous is None:
+            self._previous = previous
+
+    def _raise(self, signum, frame):
+        self.received = True
+        raise KeyboardInterrupt
+
+    def _note(self, signum, frame):
+        self.received = True
+
+    def watch(self) -> None:
+        self._install(self._raise)
+
+    def hold(self) -> None:
+        self._install(self._note)
+
+    def release(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
+def write_file(path, text: str) -> None:
+    """Write a small text file whole or not at all (a temporary file renamed over it)."""
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
 
 
 def leave(code: int) -> None:

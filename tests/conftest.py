@@ -22,3 +22,20 @@ def fmu_paths(tmp_path_factory):
     from fmus.build import build_fmus
 
     return build_fmus(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def test_fmu(tmp_path_factory):
+    """Build a test FMU from a pythonfmu script under tests/ (once per session and script)."""
+    from pathlib import Path
+
+    from pythonfmu import FmuBuilder
+
+    built = {}
+
+    def build(script):
+        script = Path(__file__).resolve().parent / script
+        if script not in built:
+            built[script] = Path(FmuBuilder.build_FMU(script, dest=tmp_path_factory.mktemp("test_fmus")))
+        return built[script]
+    return build

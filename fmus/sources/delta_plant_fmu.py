@@ -69,6 +69,8 @@ class DeltaPlant(Fmi2Slave):
             return False
         try:
             theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps)
+            if not all(map(math.isfinite, theta + omega)):
+                raise ValueError(f"the state is not finite: theta = {theta} rad, omega = {omega} rad/s")
             self._set_state(theta, omega)
         except (ValueError, ZeroDivisionError, OverflowError) as exc:
             self.log(f"DeltaPlant '{self.instance_name}': integration failed on [{current_time:.6g}, "

@@ -1,6 +1,5 @@
 """Each FMU alone, built by pythonfmu and driven by fmpy with an explicit step."""
 import gc
-import resource
 
 import numpy as np
 import pytest
@@ -177,20 +176,36 @@ def test_instances_are_independent(fmu_paths):
     np.testing.assert_allclose(out_b[:, :3], np.tile(THETA0, (50, 1)), atol=1e-12)
 
 
-def test_instantiate_and_free_100_times(fmu_paths):
+def _vm_rss_kib() -> int:
+    """Current resident set size (not the process peak, which cannot show growth after an earlier peak)."""
+    with open("/proc/self/status") as fh:
+        return next(int(line.split()[1]) for line in fh if line.startswith("VmRSS:"))
+
+
+@pytest.mark.parametrize("name", ["DeltaPlanner", "DeltaController", "DeltaPlant"])
+def test_instantiate_and_free_100_times(fmu_paths, name):
+    """100 instantiate/initialise/step/terminate/free cycles: current RSS grows by well under what one
+    more extraction or library load per cycle would cost. pythonfmu 0.7 itself keeps about 20 KiB a
+    cycle (docs/reliability.md); the bound is 4x the growth measured here."""
     def cycle():
-        with _controller(fmu_paths["DeltaController"]) as fmu:
-            fmu.do_step(0.0, H)
+        with Fmu(fmu_paths[name], "cycle") as fmu:
+            fmu.instantiate(0.0)
+            if name == "DeltaPlant":
+                for i, v in enumerate(THETA0):
+                    fmu.set(f"theta0[{i + 1}]", float(v))
+            fmu.exit_initialization()
+            for k in range(10):
+                fmu.do_step(k * H, H)
 
     for _ in range(10):
         cycle()
     gc.collect()
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rss0 = _vm_rss_kib()
     for _ in range(100):
         cycle()
     gc.collect()
-    grown_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0
-    assert grown_kib < 50_000, f"peak memory grew by {grown_kib} KiB over 100 cycles"
+    grown_kib = _vm_rss_kib() - rss0
+    assert grown_kib < 10_000, f"current RSS grew by {grown_kib} KiB over 100 cycles of {name}"
 
 
 @pytest.mark.parametrize("params,match", [

@@ -1,0 +1,56 @@
+"""One Ctrl-C at a given moment of a real `delta-cosim run`, and what it left behind.
+
+:func:`trial` starts the command line in its own process, sends SIGINT after ``delay`` s and
+classifies the outcome; it raises AssertionError when anything was lost or left half done.
+Used by tests/reliability/test_interrupts.py and by benchmarks/reliability.py (more trials).
+"""
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+H = 5e-4
+OUTCOMES = ("finished before the interrupt", "before the run started", "between FMU calls",
+            "inside an FMU call", "after the run, while writing results")
+
+
+def _rows(path):
+    lines = path.read_text().splitlines()
+    return lines[0].split(","), [float(line.split(",", 1)[0]) for line in lines[1:]]
+
+
+def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0) -> str:
+    out_dir = Path(out_dir)
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--stop-time", str(stop_time),
+                             "--out", str(out_dir), "--fmu-dir", fmu_dir],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    csv, error, metrics = out_dir / "results.csv", out_dir / "error.txt", out_dir / "metrics.json"
+    if proc.returncode == 0:
+        return OUTCOMES[0]
+    assert proc.returncode == 130, f"exit status {proc.returncode} after a Ctrl-C at {delay:.3f} s:\n{err[-2000:]}"
+    if not csv.exists():
+        return OUTCOMES[1]
+    header, times = _rows(csv)
+    assert header[0] == "time" and len(header) > 10
+    steps = [round(t / H) for t in times]
+    assert steps == list(range(len(steps))), "rows are missing or out of order"
+    if not error.exists():   # the run had finished: every row is there
+        assert len(times) == round(stop_time / H) + 1, len(times)
+        return OUTCOMES[4]
+    text = error.read_text()
+    at = float(text.split("at t = ")[1].split(" s")[0])
+    assert math.isclose(times[-1], at, abs_tol=1e-9), (times[-1], at)   # the rows recorded so far, all of them
+    fates = dict(item.split(": ", 1) for item in text.splitlines()[-1].split("FMU instances: ")[1].split("; "))
+    if "inside FMU '" in text:
+        inside = text.split("inside FMU '")[1].split("'")[0]
+        assert fates.pop(inside) == "left allocated after fmi2Fatal", fates
+        outcome = OUTCOMES[3]
+    else:
+        outcome = OUTCOMES[2]
+    assert set(fates.values()) == {"terminated and freed"}, fates
+    return outcome
