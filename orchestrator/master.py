@@ -226,6 +226,12 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     return results
 
 
+def _kept(recorder) -> str:
+    if recorder.last_time is None:
+        return "no rows were recorded"
+    return f"rows up to t = {recorder.last_time!r} s are kept"
+
+
 def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> Results:
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     memory = MemoryObserver() if observers is None else None
@@ -280,13 +286,14 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
             recorder.finish(False)
             if holder.received:   # the interrupt landed inside the FMU's own code
                 message = (f"run interrupted by the user at t = {t:.6g} s, inside FMU '{exc.instance}' "
-                           f"({exc.call}), which answered fmi2Fatal")
+                           f"({exc.call}), which answered fmi2Fatal; {_kept(recorder)}")
                 raise CosimError(message, results(False, message), interrupted=True) from None
-            raise CosimError(str(exc), results(False, str(exc))) from None
+            message = f"{exc}\n{_kept(recorder)}"
+            raise CosimError(message, results(False, message)) from None
         except KeyboardInterrupt:
             holder.hold()
             recorder.finish(False)
-            message = f"run interrupted by the user at t = {t:.6g} s"
+            message = f"run interrupted by the user at t = {t:.6g} s; {_kept(recorder)}"
             raise CosimError(message, results(False, message), interrupted=True) from None
         finally:
             holder.hold()               # from here to the last FMU closed, Ctrl-C is noted, not raised

@@ -21,14 +21,19 @@ def _rows(path):
     return lines[0].split(","), [float(line.split(",", 1)[0]) for line in lines[1:]]
 
 
-def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0) -> str:
+def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0, in_run: bool = False) -> str:
+    """Interrupt after ``delay`` s from the start, or (``in_run``) from the first progress line."""
     out_dir = Path(out_dir)
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "--stop-time", str(stop_time),
                              "--out", str(out_dir), "--fmu-dir", fmu_dir],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = ""
+    if in_run:      # the progress bar prints a line every 10 % to a pipe, the first at step 0
+        seen = proc.stderr.readline()
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=300)
+    err = seen + err
     csv, error, metrics = out_dir / "results.csv", out_dir / "error.txt", out_dir / "metrics.json"
     if proc.returncode == 0:
         return OUTCOMES[0]
@@ -44,7 +49,9 @@ def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0) -> 
         return OUTCOMES[4]
     text = error.read_text()
     at = float(text.split("at t = ")[1].split(" s")[0])
-    assert math.isclose(times[-1], at, abs_tol=1e-9), (times[-1], at)   # the rows recorded so far, all of them
+    kept = float(text.split("rows up to t = ")[1].split(" s")[0])
+    assert times[-1] == kept, (times[-1], kept)            # every row recorded so far is in the file
+    assert math.isclose(kept, at, abs_tol=1e-9) or math.isclose(kept, at - H, abs_tol=1e-9), (kept, at)
     fates = dict(item.split(": ", 1) for item in text.splitlines()[-1].split("FMU instances: ")[1].split("; "))
     if "inside FMU '" in text:
         inside = text.split("inside FMU '")[1].split("'")[0]

@@ -8,6 +8,8 @@ from interrupt_trial import OUTCOMES, trial
 def test_ctrl_c_at_random_moments(tmp_path, fmu_paths):
     fmu_dir = str(next(iter(fmu_paths.values())).parent)
     rng = np.random.default_rng(7)
-    seen = [trial(tmp_path / f"t{i}", fmu_dir, float(delay)) for i, delay in enumerate(rng.uniform(0.3, 2.2, 10))]
-    assert set(seen) <= set(OUTCOMES)
-    assert any(s in ("between FMU calls", "inside an FMU call") for s in seen), seen   # some landed in the run
+    early = [trial(tmp_path / f"a{i}", fmu_dir, float(d)) for i, d in enumerate(rng.uniform(0.2, 1.0, 4))]
+    in_run = [trial(tmp_path / f"b{i}", fmu_dir, float(d), in_run=True) for i, d in enumerate(rng.uniform(0, 0.3, 6))]
+    assert set(early + in_run) <= set(OUTCOMES)
+    landed = [s for s in in_run if s in ("between FMU calls", "inside an FMU call")]
+    assert len(landed) >= 3, in_run     # most of those sent during the run landed in it
