@@ -6,7 +6,9 @@ coupling terms of M: J_i dthetaddot + k_i dtheta = dtau with J_i = M_ii(theta0)
 P_i(s) = 1 / (J_i s^2 + k_i). The continuous PID is C(s) = Kp + Ki/s + Kd s; the
 sampled loop uses the exact zero-order-hold discretisation of P_i at step h and
 the discrete PID of :mod:`components.pid`, C(z) = Kp + Ki h z/(z-1) + Kd (z-1)/(h z),
-so it contains the sample-and-hold delay.
+so it contains the sample-and-hold delay. The delayed loop z^-1 C(z) P(z) adds the one
+sample of computational delay that a Jacobi master gives (the controller's rule in the
+README): on the unit circle |z^-1| = 1, so it keeps the crossover and takes w h of phase.
 """
 from __future__ import annotations
 
@@ -34,6 +36,9 @@ class JointLoop:
     sampled_poles: np.ndarray     #: closed-loop poles of the sampled loop (z-plane)
     sampled_gain_margin: float    #: sampled loop, absolute (not dB)
     sampled_phase_margin_deg: float
+    sampled_crossover_rad_s: float    #: gain crossover of the sampled loop, rad/s
+    delayed_gain_margin: float        #: sampled loop with one more sample of delay, absolute
+    delayed_phase_margin_deg: float   #: sampled loop with one more sample of delay, deg
 
 
 def linearise(params: RobotParameters, theta0, dtheta: float = 1e-6):
@@ -70,10 +75,12 @@ def joint_loop(inertia: float, stiffness: float, kp: float, ki: float, kd: float
     gm = continuous_gain_margin(loop, inertia, stiffness)
     closed = ct.feedback(loop, 1)
     loop_z = c_z * ct.sample_system(plant, h, method="zoh")
-    gm_z, pm_z, _, _ = ct.margin(loop_z)
+    gm_z, pm_z, _, wc_z = ct.margin(loop_z)
+    gm_d, pm_d, _, _ = ct.margin(loop_z * ct.tf([1.0], [1.0, 0.0], h))
     return JointLoop(joint, float(inertia), float(stiffness), np.asarray(closed.poles()),
                      gm, float(pm), float(wc), float(ct.bandwidth(closed)),
-                     np.asarray(ct.feedback(loop_z, 1).poles()), float(gm_z), float(pm_z))
+                     np.asarray(ct.feedback(loop_z, 1).poles()), float(gm_z), float(pm_z), float(wc_z),
+                     float(gm_d), float(pm_d))
 
 
 def continuous_gain_margin(loop, inertia: float, stiffness: float) -> float:

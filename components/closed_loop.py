@@ -76,11 +76,14 @@ class Reference:
 
 
 def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, stop_time: float,
-             t0: float = 0.0, substeps: int = 1) -> dict:
+             t0: float = 0.0, substeps: int = 1, delayed: bool = False) -> dict:
     """Run the closed loop from rest at the reference's start, step h = gains.sample_time.
 
+    ``delayed``: the plant integrates [t_k, t_k + h] with the torque of the previous sample
+    (zero before the first), the one sample of computational delay that a Jacobi master
+    gives (README, the controller's rule); otherwise with tau_k (Gauss-Seidel).
     Returns arrays keyed ``time`` (s), ``theta_ref``, ``theta`` (rad), ``omega`` (rad/s),
-    ``tau`` (N*m), with n + 1 rows for n = round((stop_time - t0) / h) steps.
+    ``tau`` (N*m, the controller's output), with n + 1 rows for n = round((stop_time - t0) / h) steps.
     """
     h = gains.sample_time
     n = int(round((stop_time - t0) / h))
@@ -88,6 +91,7 @@ def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, sto
     theta = list(reference(t0).theta)
     omega = [0.0, 0.0, 0.0]
     state = PIDState()
+    applied = (0.0, 0.0, 0.0)
     out = {k: np.empty((n + 1, 3)) for k in ("theta_ref", "theta", "omega", "tau")}
     out["time"] = t0 + h * np.arange(n + 1)
     for k in range(n + 1):
@@ -97,5 +101,6 @@ def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, sto
         out["theta_ref"][k], out["theta"][k], out["omega"][k], out["tau"][k] = ref.theta, theta, omega, tau
         if k < n:
             state = next_state
-            theta, omega = model.rk4_step(theta, omega, tau, h, substeps)
+            theta, omega = model.rk4_step(theta, omega, applied if delayed else tau, h, substeps)
+            applied = tau
     return out

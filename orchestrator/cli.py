@@ -224,7 +224,8 @@ def cmd_analyze(args):
               f"poles {', '.join(f'{z.real:.4g}{z.imag:+.3g}j' for z in lp.poles)} 1/s, phase margin "
               f"{lp.phase_margin_deg:.1f} deg at {lp.crossover_rad_s:.1f} rad/s, bandwidth {lp.bandwidth_rad_s:.1f} "
               f"rad/s, gain margin {lp.gain_margin:.3g} | sampled: gain margin {lp.sampled_gain_margin:.2f}, phase margin "
-              f"{lp.sampled_phase_margin_deg:.1f} deg")
+              f"{lp.sampled_phase_margin_deg:.1f} deg | with one sample of delay (a Jacobi master): gain margin "
+              f"{lp.delayed_gain_margin:.2f}, phase margin {lp.delayed_phase_margin_deg:.1f} deg")
         rows.append({"joint": lp.joint, "inertia_kg_m2": lp.inertia, "stiffness_Nm_per_rad": lp.stiffness,
                      "poles_per_s": [[z.real, z.imag] for z in lp.poles],
                      "gain_margin": lp.gain_margin if np.isfinite(lp.gain_margin) else None,
@@ -232,7 +233,9 @@ def cmd_analyze(args):
                      "bandwidth_rad_per_s": lp.bandwidth_rad_s,
                      "sampled_poles_z": [[z.real, z.imag] for z in lp.sampled_poles],
                      "sampled_gain_margin": lp.sampled_gain_margin,
-                     "sampled_phase_margin_deg": lp.sampled_phase_margin_deg})
+                     "sampled_phase_margin_deg": lp.sampled_phase_margin_deg,
+                     "delayed_gain_margin": lp.delayed_gain_margin,
+                     "delayed_phase_margin_deg": lp.delayed_phase_margin_deg})
     write_file(out / "analysis.json", json.dumps(rows, indent=2) + "\n")
     bode_plot(loops, gains, out / "bode.png")
     print(f"written to {out}/ (analysis.json, bode.png)")

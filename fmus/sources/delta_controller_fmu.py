@@ -1,9 +1,19 @@
-"""DeltaController.fmu: the discrete joint PID of components.pid with direct feedthrough.
+"""DeltaController.fmu: the discrete joint PID of components.pid, right under any master.
 
-tau at a communication point depends on the inputs set at that point: the master
-sets theta_ref, theta, tau_ff at t_k and reads tau_k; doStep(t_k, h) then commits
-the PID state (integrator, last error). A doStep whose size differs from the
-``sample_time`` parameter is refused: the discrete gains are only valid at h.
+The rule for ``tau`` (README, "The FMU interface"):
+
+* If any input has been set since the last doStep, ``tau`` is the PID of those inputs
+  at the current sample: direct feedthrough. A Gauss-Seidel master sets theta_ref,
+  theta, tau_ff at t_k and reads tau_k.
+* Otherwise ``tau`` is the value computed at the last sample, held: a master that
+  reads after doStep without setting new inputs (a Jacobi master such as libcosim)
+  gets the previous sample's torque, one sample of computational delay as in a servo
+  drive, and never a recomputation with a zero derivative.
+
+doStep(t_k, h) commits the sample at t_k (integrator, last error, the torque held).
+The held torque and the "inputs set" flag are part of the FMU state. A doStep whose
+size differs from the ``sample_time`` parameter is refused: the discrete gains are
+only valid at h.
 """
 import math
 
@@ -45,11 +55,13 @@ class DeltaController(Fmi2Slave):
         register_vector(self, "tau", Fmi2Causality.output, "commanded torque of joint", "N*m", read=self._output)
         self._gains = None
         self._state = PIDState()
-        self._next = None
+        self._next = None       # (tau, state) of the current inputs at the current sample, once computed
+        self._fresh = False     # an input was set since the last doStep
         self._time = 0.0
 
     def _invalidate(self):
-        self._next = None  # tau is recomputed from the new inputs when next read
+        self._next = None       # tau is recomputed from the new inputs when next read
+        self._fresh = True
 
     def to_xml(self, model_options=None):
         deps = {f"tau[{i}]": (f"theta_ref[{i}]", f"theta[{i}]", f"tau_ff[{i}]") for i in (1, 2, 3)}
@@ -66,14 +78,17 @@ class DeltaController(Fmi2Slave):
         except Exception as exc:
             fail(self, "has invalid parameters", exc, self._time)
 
-    def _output(self):
-        if self._gains is None:  # before initialisation ends: the start value
-            return self.tau
+    def _sample(self):
+        """(tau, next state) of the PID at the current sample for the current inputs."""
         if self._next is None:
             error = [self.theta_ref[j] - self.theta[j] for j in range(3)]
             self._next = pid_step(self._gains, self._state, error, self.tau_ff)
-            self.tau[:] = self._next[0]
-        return self.tau
+        return self._next
+
+    def _output(self):
+        if self._gains is None or not self._fresh:   # the start value, or the torque of the last sample, held
+            return self.tau
+        return self._sample()[0]
 
     def do_step(self, current_time, step_size):
         h = self._gains.sample_time
@@ -85,17 +100,17 @@ class DeltaController(Fmi2Slave):
         values = self.theta_ref + self.theta + self.tau_ff
         if not check_finite(self, zip(_INPUT_NAMES, values), current_time):
             return False
-        self._output()
-        self._state = self._next[1]
-        self._next = None
+        tau, self._state = self._sample()
+        self.tau[:] = tau
+        self._next, self._fresh = None, False
         self._time = current_time + step_size
         return True
 
     def _get_fmu_state(self):
         s = self._state
         return {"time": self._time, "integral": list(s.integral), "previous_error": list(s.previous_error),
-                "derivative": list(s.derivative), "started": s.started,
-                "inputs": [list(self.theta_ref), list(self.theta), list(self.tau_ff)]}
+                "derivative": list(s.derivative), "started": s.started, "held": list(self.tau),
+                "fresh": self._fresh, "inputs": [list(self.theta_ref), list(self.theta), list(self.tau_ff)]}
 
     def _set_fmu_state(self, state):
         self._time = state["time"]
@@ -103,4 +118,5 @@ class DeltaController(Fmi2Slave):
                                tuple(state["derivative"]), bool(state["started"]))
         for vec, values in zip((self.theta_ref, self.theta, self.tau_ff), state["inputs"]):
             vec[:] = values
-        self._next = None
+        self.tau[:] = state["held"]
+        self._next, self._fresh = None, bool(state["fresh"])
