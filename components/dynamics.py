@@ -7,6 +7,11 @@ G_arm_i = -(m_b/2 + 2 m_l/3 + m_c) g la cos theta_i (N*m). In the form of eq. 13
     M(theta) thetaddot + C(theta, thetadot) thetadot + G(theta) = tau,
 M = I_eq I + m_eq Jx^T Jx (eq. 22, the printed J is Jx), C thetadot = m_eq Jx^T Jxdot thetadot,
 G = G_arm - m_eq Jx^T g_vec. theta in rad, thetadot in rad/s, tau in N*m.
+
+The 2/3 above is the paper's lumping of a passive link (2/3 at the elbow, 1/3 at
+the platform). With RobotParameters(passive_link_split="uniform_rod") every
+function here uses 1/2 at the elbow and m_eq = m_p + 3 m_l/2 + payload instead,
+through params.I_eq, params.m_eq and params.arm_mass_moment.
 """
 from __future__ import annotations
 
@@ -41,7 +46,7 @@ def coriolis_term(params: RobotParameters, theta, thetadot, p=None) -> np.ndarra
 
 
 def arm_gravity(params: RobotParameters, theta) -> np.ndarray:
-    """G_arm_i = -(m_b/2 + 2 m_l/3 + m_c) g la cos theta_i, N*m."""
+    """G_arm_i = -arm_mass_moment g cos theta_i = -(m_b/2 + 2 m_l/3 + m_c) g la cos theta_i, N*m ("paper")."""
     return -params.arm_mass_moment * params.g * np.cos(np.asarray(theta, dtype=float))
 
 
@@ -80,7 +85,10 @@ def kinetic_energy(params: RobotParameters, theta, thetadot, p=None) -> float:
 
 
 def potential_energy(params: RobotParameters, theta, p=None) -> float:
-    """V = g [m_eq z - (m_b/2 + 2 m_l/3 + m_c) la sum_i sin theta_i], J (zero at the base plane)."""
+    """V = g [m_eq z - arm_mass_moment sum_i sin theta_i], J (zero at the base plane).
+
+    arm_mass_moment = (m_b/2 + 2 m_l/3 + m_c) la for the paper's split.
+    """
     theta = np.asarray(theta, dtype=float)
     if p is None:
         p = forward_kinematics(params, theta)

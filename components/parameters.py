@@ -14,12 +14,21 @@ class ParameterError(ValueError):
     """A robot, planner or controller parameter is invalid; the message names it."""
 
 
+#: Lumpings of a passive link: "paper" (2/3 at the elbow, eqs. 21-22), "uniform_rod" (1/2 at the elbow).
+PASSIVE_LINK_SPLITS = ("paper", "uniform_rod")
+
+
 @dataclass(frozen=True)
 class RobotParameters:
     """Geometry and lumped masses of a 3-DoF delta robot.
 
     Defaults are the paper's Table 1. The lumped model (paper eqs. 16, 21-22)
-    splits each passive link 2/3 to the elbow and 1/3 to the platform.
+    splits each passive link 2/3 to the elbow and 1/3 to the platform
+    (``passive_link_split="paper"``). ``passive_link_split="uniform_rod"`` splits
+    it 1/2-1/2 instead, where a uniform rod's weight acts (its midpoint): then
+    the holding torque is exact for a multibody robot with uniform rods
+    (components.mjcf). I_eq, m_eq and arm_mass_moment, and through them all of
+    dynamics.py and plant.py, follow the split.
     """
 
     la: float = 0.18          #: active (upper) arm length, m
@@ -33,9 +42,15 @@ class RobotParameters:
     m_c: float = 0.0          #: spherical-joint mass at the elbow, kg (not given: 0)
     payload: float = 0.0      #: payload carried by the platform, kg
     g: float = 9.81           #: gravitational acceleration (acts along -Z), m/s^2
+    passive_link_split: str = "paper"  #: lumping of m_l: "paper" (2/3 elbow) or "uniform_rod" (1/2 elbow)
 
     def __post_init__(self) -> None:
+        if self.passive_link_split not in PASSIVE_LINK_SPLITS:
+            raise ParameterError(f"robot parameter passive_link_split={self.passive_link_split!r} must be one of "
+                                 f"{list(PASSIVE_LINK_SPLITS)}")
         for f in fields(self):
+            if f.name == "passive_link_split":
+                continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(f"robot parameter {f.name}={value!r} must be a real number")
@@ -56,19 +71,32 @@ class RobotParameters:
             )
 
     @property
+    def elbow_passive_mass(self) -> float:
+        """Part of one passive link lumped at its elbow, kg: 2 m_l/3 ("paper") or m_l/2 ("uniform_rod")."""
+        return 2.0 * self.m_l / 3.0 if self.passive_link_split == "paper" else self.m_l / 2.0
+
+    @property
     def I_eq(self) -> float:
-        """Equivalent joint inertia I_m + (m_b/3 + 2 m_l/3 + m_c) la^2, kg*m^2 (eq. 22)."""
-        return self.I_m + (self.m_b / 3.0 + 2.0 * self.m_l / 3.0 + self.m_c) * self.la ** 2
+        """Equivalent joint inertia I_m + (m_b/3 + m_elbow + m_c) la^2, kg*m^2 (eq. 22).
+
+        m_elbow = elbow_passive_mass: 2 m_l/3 as in the paper, m_l/2 for "uniform_rod".
+        """
+        return self.I_m + (self.m_b / 3.0 + self.elbow_passive_mass + self.m_c) * self.la ** 2
 
     @property
     def m_eq(self) -> float:
-        """Equivalent platform mass m_p + m_l + payload, kg (eqs. 21-22)."""
-        return self.m_p + self.m_l + self.payload
+        """Equivalent platform mass, kg (eqs. 21-22): the rest of the three passive links.
+
+        m_p + m_l + payload as in the paper (3 x m_l/3); m_p + 3 m_l/2 + payload for "uniform_rod".
+        """
+        if self.passive_link_split == "paper":
+            return self.m_p + self.m_l + self.payload
+        return self.m_p + 1.5 * self.m_l + self.payload
 
     @property
     def arm_mass_moment(self) -> float:
-        """First mass moment of one arm about its shoulder, (m_b/2 + 2 m_l/3 + m_c) la, kg*m."""
-        return (self.m_b / 2.0 + 2.0 * self.m_l / 3.0 + self.m_c) * self.la
+        """First mass moment of one arm about its shoulder, (m_b/2 + m_elbow + m_c) la, kg*m."""
+        return (self.m_b / 2.0 + self.elbow_passive_mass + self.m_c) * self.la
 
     @classmethod
     def from_mapping(cls, values: dict) -> "RobotParameters":
@@ -77,7 +105,8 @@ class RobotParameters:
         unknown = sorted(set(values) - known)
         if unknown:
             raise ParameterError(f"unknown robot parameter(s) {unknown}; known: {sorted(known)}")
-        return cls(**{k: float(v) for k, v in values.items()})
+        return cls(**{k: v if k == "passive_link_split" else float(v) for k, v in values.items()})
+
 
 
 #: Names of the robot parameters, in declaration order (used by the FMU adapters).

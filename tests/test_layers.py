@@ -1,4 +1,4 @@
-"""The one-way layers: components/ never imports FMI code; the orchestrator never reaches into the FMU sources."""
+"""The one-way layers: components/ never imports FMI code or MuJoCo; the orchestrator never reaches into the FMU sources."""
 import ast
 from pathlib import Path
 
@@ -18,7 +18,7 @@ def test_components_import_no_fmi_or_upper_layer():
     for path, names in _imports("components"):
         for name in names:
             root = name.split(".")[0]
-            assert root not in {"fmpy", "pythonfmu", "libcosimpy", "fmus", "orchestrator"}, (path, name)
+            assert root not in {"fmpy", "pythonfmu", "libcosimpy", "fmus", "orchestrator", "mujoco"}, (path, name)
 
 
 def test_fmus_do_not_import_the_orchestrator_or_fmpy():

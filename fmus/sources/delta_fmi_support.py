@@ -21,6 +21,7 @@ _ROBOT_UNITS = {
     "m_l": ("passive-link mass", "kg"), "I_m": ("motor inertia", "kg*m^2"),
     "m_c": ("spherical-joint mass", "kg"), "payload": ("payload mass", "kg"),
     "g": ("gravitational acceleration along -Z", "m/s^2"),
+    "passive_link_split": ("lumping of a passive link: 'paper' (2/3 at the elbow) or 'uniform_rod' (1/2)", ""),
 }
 
 
@@ -67,13 +68,15 @@ def register_robot_parameters(slave) -> None:
     """The robot parameters of Table 1 as FMU parameters with their defaults."""
     defaults = RobotParameters()
     for f in fields(RobotParameters):
-        setattr(slave, f.name, float(getattr(defaults, f.name)))
+        value = getattr(defaults, f.name)
+        setattr(slave, f.name, value if isinstance(value, str) else float(value))
         what, unit = _ROBOT_UNITS[f.name]
         register_parameter(slave, f.name, what, unit)
 
 
 def robot_parameters(slave) -> RobotParameters:
-    return RobotParameters(**{f.name: float(getattr(slave, f.name)) for f in fields(RobotParameters)})
+    values = {f.name: getattr(slave, f.name) for f in fields(RobotParameters)}
+    return RobotParameters(**{k: v if isinstance(v, str) else float(v) for k, v in values.items()})
 
 
 def finish_model_description(root, feedthrough: dict):
