@@ -1,0 +1,423 @@
+"""Build the native plant FMUs from C: DeltaPlantNative.fmu and DeltaPlantNative3.fmu.
+
+``DeltaPlantNative.fmu`` is one FMI 2.0 FMU with both interfaces, Model Exchange
+(continuous states theta[1..3] rad, omega[1..3] rad/s, no events) and
+Co-Simulation (RK4 with tau held over the communication step, as
+:meth:`components.plant.ScalarModel.rk4_step`). ``DeltaPlantNative3.fmu`` is the
+FMI 3.0 Co-Simulation build of the same C model. Both have the variables and
+contract of the pythonfmu ``DeltaPlant`` (fmus/sources/delta_plant_fmu.py).
+
+The variables are declared once, in :func:`variables`: that table writes
+modelDescription.xml and the C header ``delta_plant_variables.h`` (value
+references, start values, names), so the two cannot disagree. Start values of
+the robot parameters are the defaults of
+:class:`components.parameters.RobotParameters` (paper Table 1).
+
+The system C compiler builds the binaries (plain ``cc``, no CMake) against the
+FMI headers that fmpy ships in ``fmpy/c-code``, with ``-O2 -ffp-contract=off``
+and no ``-ffast-math``, so that the C arithmetic rounds exactly as the Python
+model does.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from components import parameters as _parameters
+from components.parameters import RobotParameters
+
+NATIVE = Path(__file__).resolve().parent
+DEFAULT_OUT = Path("build") / "fmus"
+
+#: C sources of the model and the instance logic, shared by both FMUs
+MODEL_SOURCES = ("delta_plant_model.c", "delta_plant_instance.c")
+HEADERS = ("delta_plant_model.h", "delta_plant_instance.h")
+#: FMU model name -> (FMI version, wrapper source)
+FMUS = {"DeltaPlantNative": (2, "fmi2_plant.c"), "DeltaPlantNative3": (3, "fmi3_plant.c")}
+
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared", "-fvisibility=hidden",
+          "-Wall", "-Wextra")
+
+AUTHOR = "delta-cosim"
+DESCRIPTION = {
+    2: "Delta parallel robot, lumped rigid-body model (paper eqs. 13-22) in C: explicit RK4 (Co-Simulation), "
+       "continuous states theta, omega (Model Exchange)",
+    3: "Delta parallel robot, lumped rigid-body model (paper eqs. 13-22) in C: explicit RK4 (Co-Simulation)",
+}
+GENERATION_TOOL = "delta-cosim fmus.native.build"
+STEP_SIZE = 5e-4  #: default communication step, s (the paper's 0.5 ms)
+
+#: SI base-unit exponents of every unit used (FMI <BaseUnit>, factor 1, offset 0)
+UNITS = {
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s^2": {"rad": 1, "s": -2},
+    "m": {"m": 1},
+    "m/s^2": {"m": 1, "s": -2},
+    "kg": {"kg": 1},
+    "kg*m^2": {"kg": 1, "m": 2},
+    "N*m": {"kg": 1, "m": 2, "s": -2},
+}
+
+#: robot parameter -> (description, unit), as fmus/sources/delta_fmi_support.py describes them
+ROBOT_PARAMETERS = {
+    "la": ("active arm length", "m"), "lb": ("passive link length", "m"),
+    "R": ("fixed-platform radius", "m"), "r": ("moving-platform radius", "m"),
+    "m_p": ("moving-platform mass", "kg"), "m_b": ("active-arm mass", "kg"),
+    "m_l": ("passive-link mass", "kg"), "I_m": ("motor inertia", "kg*m^2"),
+    "m_c": ("spherical-joint mass", "kg"), "payload": ("payload mass", "kg"),
+    "g": ("gravitational acceleration along -Z", "m/s^2"),
+}
+THETA0 = 0.17135  #: default initial joint angle, rad (DeltaPlant's)
+
+
+class NativeBuildError(RuntimeError):
+    """The C compiler failed; the message carries its command line and output."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of both FMUs; ``unit`` is also the suffix of its description."""
+
+    name: str
+    vr: int
+    causality: str            # parameter, input, output, local, independent
+    description: str
+    unit: str | None = None
+    start: float | int | None = None
+    type: str = "Real"        # Real (FMI 3: Float64) or Integer (FMI 3: Int32)
+    derivative_of: str | None = None
+    fmi3: bool = True         # declared in the FMI 3.0 build too
+
+    @property
+    def c_name(self) -> str:
+        """The C identifier of the value reference: theta0[1] -> DP_VR_theta0_1, der(theta[1]) -> DP_VR_der_theta_1."""
+        s = self.name.replace("der(", "der_").replace("[", "_").replace("]", "").replace(")", "")
+        return f"DP_VR_{s}"
+
+    @property
+    def full_description(self) -> str:
+        return f"{self.description}, {self.unit}" if self.unit else self.description
+
+
+def variables() -> list[Variable]:
+    """Every variable, in value-reference order (the order of pythonfmu's DeltaPlant, then the derivatives)."""
+    out: list[Variable] = []
+
+    def add(name, causality, description, unit=None, start=None, **kw):
+        out.append(Variable(name, len(out), causality, description, unit, start, **kw))
+
+    def vector(name, causality, what, unit, start=None):
+        for i in (1, 2, 3):
+            add(f"{name}[{i}]", causality, f"{what} {i}", unit, start)
+
+    vector("theta0", "parameter", "initial angle of joint", "rad", THETA0)
+    vector("omega0", "parameter", "initial rate of joint", "rad/s", 0.0)
+    add("substeps", "parameter", "RK4 steps per communication step (integer >= 1)", start=1, type="Integer")
+    defaults = RobotParameters()
+    for f in fields(RobotParameters):
+        what, unit = ROBOT_PARAMETERS[f.name]
+        add(f.name, "parameter", what, unit, float(getattr(defaults, f.name)))
+    vector("tau", "input", "torque of joint", "N*m", 0.0)
+    vector("theta", "output", "angle of joint", "rad")
+    vector("omega", "output", "rate of joint", "rad/s")
+    for axis in "xyz":
+        add(axis, "output", f"platform position {axis} in the base frame", "m")
+    for i in (1, 2, 3):
+        add(f"der(theta[{i}])", "local", f"rate of joint {i} (derivative of theta[{i}])", "rad/s",
+            derivative_of=f"theta[{i}]", fmi3=False)
+    for i in (1, 2, 3):
+        add(f"der(omega[{i}])", "local", f"acceleration of joint {i} (derivative of omega[{i}])", "rad/s^2",
+            derivative_of=f"omega[{i}]", fmi3=False)
+    add("time", "independent", "simulation time", "s", fmi3=True)
+    return out
+
+
+def _number(value) -> str:
+    return str(value) if isinstance(value, int) else repr(float(value))
+
+
+def _units(parent, used) -> None:
+    defs = ET.SubElement(parent, "UnitDefinitions")
+    for name in sorted(used):
+        unit = ET.SubElement(defs, "Unit", name=name)
+        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNITS[name].items()}, factor="1")
+
+
+def _log_categories(parent) -> None:
+    cats = ET.SubElement(parent, "LogCategories")
+    for status in ("Warning", "Discard", "Error", "Fatal"):
+        ET.SubElement(cats, "Category", name=f"logStatus{status}",
+                      description=f"Log messages with status {status}.")
+    ET.SubElement(cats, "Category", name="logAll", description="Log all messages.")
+
+
+def _indices(index: dict, names) -> str:
+    """FMI 2.0 dependencies: variable indices in ascending order."""
+    return " ".join(str(i) for i in sorted(int(index[n]) for n in names))
+
+
+def _fmi2_description(model: str, token: str) -> ET.Element:
+    vs = [v for v in variables() if v.causality != "independent"]
+    index = {v.name: str(i + 1) for i, v in enumerate(vs)}
+    root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=model, guid=token,
+                      description=DESCRIPTION[2], author=AUTHOR, generationTool=GENERATION_TOOL,
+                      variableNamingConvention="structured", numberOfEventIndicators="0")
+    common = dict(modelIdentifier=model, needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="false",
+                  canNotUseMemoryManagementFunctions="true", canGetAndSetFMUstate="true",
+                  canSerializeFMUstate="true", providesDirectionalDerivative="false")
+    ET.SubElement(root, "ModelExchange", common, completedIntegratorStepNotNeeded="true")
+    ET.SubElement(root, "CoSimulation", common, canHandleVariableCommunicationStepSize="true",
+                  canInterpolateInputs="false", maxOutputDerivativeOrder="0", canRunAsynchronuously="false")
+    _units(root, {v.unit for v in vs if v.unit})
+    _log_categories(root)
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=repr(STEP_SIZE))
+    mv = ET.SubElement(root, "ModelVariables")
+    for v in vs:
+        attrs = dict(name=v.name, valueReference=str(v.vr), description=v.full_description, causality=v.causality)
+        if v.causality == "parameter":
+            attrs["variability"] = "fixed"
+        elif v.type == "Real":
+            attrs["variability"] = "continuous"
+        if v.causality in ("output", "local"):
+            attrs["initial"] = "calculated"
+        sv = ET.SubElement(mv, "ScalarVariable", attrs)
+        t = {}
+        if v.unit and v.type == "Real":
+            t["unit"] = v.unit
+        if v.derivative_of:
+            t["derivative"] = index[v.derivative_of]
+        if v.start is not None:
+            t["start"] = _number(v.start)
+        ET.SubElement(sv, v.type, t)
+    ms = ET.SubElement(root, "ModelStructure")
+    states = [f"theta[{i}]" for i in (1, 2, 3)] + [f"omega[{i}]" for i in (1, 2, 3)]
+    taus = [f"tau[{i}]" for i in (1, 2, 3)]
+    outputs = ET.SubElement(ms, "Outputs")
+    for v in vs:
+        if v.causality == "output":
+            # outputs are states or FK of the states: no direct feedthrough from tau
+            deps = [v.name] if v.name in states else states[:3]
+            ET.SubElement(outputs, "Unknown", index=index[v.name], dependencies=_indices(index, deps))
+    ders = ET.SubElement(ms, "Derivatives")
+    for v in vs:
+        if v.derivative_of:
+            deps = [v.derivative_of.replace("theta", "omega")] if v.derivative_of.startswith("theta") \
+                else states + taus
+            ET.SubElement(ders, "Unknown", index=index[v.name], dependencies=_indices(index, deps))
+    initial = ET.SubElement(ms, "InitialUnknowns")
+    for v in vs:
+        if v.causality in ("output", "local"):
+            ET.SubElement(initial, "Unknown", index=index[v.name])
+    return root
+
+
+def _fmi3_description(model: str, token: str) -> ET.Element:
+    vs = [v for v in variables() if v.fmi3]
+    vs.sort(key=lambda v: v.causality != "independent")  # time first
+    root = ET.Element("fmiModelDescription", fmiVersion="3.0", modelName=model, instantiationToken=token,
+                      description=DESCRIPTION[3], author=AUTHOR, generationTool=GENERATION_TOOL,
+                      variableNamingConvention="structured")
+    ET.SubElement(root, "CoSimulation", modelIdentifier=model, needsExecutionTool="false",
+                  canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
+                  canSerializeFMUState="true", providesDirectionalDerivatives="false",
+                  providesAdjointDerivatives="false", providesPerElementDependencies="false",
+                  canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0",
+                  providesIntermediateUpdate="false", canReturnEarlyAfterIntermediateUpdate="false",
+                  hasEventMode="false", providesEvaluateDiscreteStates="false")
+    _units(root, {v.unit for v in vs if v.unit})
+    _log_categories(root)
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=repr(STEP_SIZE))
+    mv = ET.SubElement(root, "ModelVariables")
+    for v in vs:
+        attrs = dict(name=v.name, valueReference=str(v.vr), description=v.full_description, causality=v.causality)
+        if v.causality == "parameter":
+            attrs["variability"] = "fixed"
+        elif v.type == "Real":
+            attrs["variability"] = "continuous"
+        if v.causality == "output":
+            attrs["initial"] = "calculated"
+        if v.start is not None:
+            attrs["start"] = _number(v.start)
+        if v.unit and v.type == "Real":
+            attrs["unit"] = v.unit
+        ET.SubElement(mv, "Float64" if v.type == "Real" else "Int32", attrs)
+    ms = ET.SubElement(root, "ModelStructure")
+    outs = [v for v in vs if v.causality == "output"]
+    for v in outs:  # no direct feedthrough: an output depends on no input
+        ET.SubElement(ms, "Output", valueReference=str(v.vr), dependencies="")
+    for v in outs:
+        ET.SubElement(ms, "InitialUnknown", valueReference=str(v.vr))
+    return root
+
+
+def model_description(model: str, token: str) -> str:
+    """modelDescription.xml of ``model`` (a key of FMUS) with GUID / instantiation token ``token``."""
+    version = FMUS[model][0]
+    root = _fmi2_description(model, token) if version == 2 else _fmi3_description(model, token)
+    ET.indent(root, space="  ")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def variables_header(model: str, token: str) -> str:
+    """The generated C header delta_plant_variables.h for ``model``."""
+    version = FMUS[model][0]
+    vs = variables()
+    declared = [(v.fmi3 if version == 3 else v.causality != "independent") for v in vs]
+    kinds = {"parameter": "DP_KIND_PARAMETER", "input": "DP_KIND_INPUT", "output": "DP_KIND_OUTPUT",
+             "local": "DP_KIND_LOCAL", "independent": "DP_KIND_INDEPENDENT"}
+    substeps = next(v for v in vs if v.name == "substeps")
+    lines = [
+        f"/* Generated by fmus/native/build.py for {model} from its variables() table: do not edit. */",
+        "#ifndef DELTA_PLANT_VARIABLES_H", "#define DELTA_PLANT_VARIABLES_H", "",
+        f'#define DP_MODEL_NAME "{model}"', f'#define DP_TOKEN "{token}"', f"#define DP_FMI_VERSION {version}",
+        f"#define DP_N_VR {len(vs)}", f"#define DP_SUBSTEPS_START {substeps.start}", "",
+    ]
+    lines += [f"#define {v.c_name} {v.vr}" for v in vs]
+    lines += [
+        "",
+        "enum { DP_KIND_NONE, DP_KIND_PARAMETER, DP_KIND_INPUT, DP_KIND_OUTPUT, DP_KIND_LOCAL, DP_KIND_INDEPENDENT };",
+        "enum { DP_TYPE_REAL, DP_TYPE_INTEGER };",
+        "extern const char *const dp_var_names[DP_N_VR];",
+        "extern const unsigned char dp_var_kinds[DP_N_VR];  /* DP_KIND_NONE: not a variable of this FMU */",
+        "extern const unsigned char dp_var_types[DP_N_VR];",
+        "extern const double dp_var_starts[DP_N_VR];",
+        "",
+        "#ifdef DP_DEFINE_VARIABLES",
+        "const char *const dp_var_names[DP_N_VR] = {" + ", ".join(f'"{v.name}"' for v in vs) + "};",
+        "const unsigned char dp_var_kinds[DP_N_VR] = {"
+        + ", ".join(kinds[v.causality] if d else "DP_KIND_NONE" for v, d in zip(vs, declared)) + "};",
+        "const unsigned char dp_var_types[DP_N_VR] = {"
+        + ", ".join("DP_TYPE_REAL" if v.type == "Real" else "DP_TYPE_INTEGER" for v in vs) + "};",
+        "const double dp_var_starts[DP_N_VR] = {"
+        + ", ".join(_number(float(v.start)) if v.start is not None else "0.0" for v in vs) + "};",
+        "#endif", "", "#endif", "",
+    ]
+    return "\n".join(lines)
+
+
+def _c_files() -> list[Path]:
+    return [NATIVE / f for f in MODEL_SOURCES + HEADERS] + [NATIVE / w for _, w in FMUS.values()]
+
+
+def source_files() -> list[Path]:
+    """Every file a build reads from this project (to watch for staleness): the C sources and headers,
+    this module (the variables table) and components/parameters.py (the start values)."""
+    return _c_files() + [Path(__file__).resolve(), Path(_parameters.__file__).resolve()]
+
+
+def fmi_headers() -> Path | None:
+    """The FMI 2.0 and 3.0 headers fmpy ships (``fmpy/c-code``), found without importing fmpy."""
+    spec = importlib.util.find_spec("fmpy")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    path = Path(list(spec.submodule_search_locations)[0]) / "c-code"
+    return path if (path / "fmi2Functions.h").exists() and (path / "fmi3Functions.h").exists() else None
+
+
+def find_compiler() -> list[str] | None:
+    """The C compiler command: $CC, Python's sysconfig CC, cc or gcc, whichever is found first."""
+    candidates = [os.environ.get("CC", ""), sysconfig.get_config_var("CC") or "", "cc", "gcc"]
+    for cand in candidates:
+        words = shlex.split(cand)
+        if words and shutil.which(words[0]):
+            return [shutil.which(words[0])] + words[1:]
+    return None
+
+
+def _platforms() -> tuple[str, str] | None:
+    """(FMI 2.0 binaries folder, FMI 3.0 platform tuple) of this machine, or None if not supported."""
+    if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
+        return "linux64", "x86_64-linux"
+    return None
+
+
+def unavailable_reason() -> str | None:
+    """None when the native FMUs can be built here, else one line that says why not."""
+    if _platforms() is None:
+        return (f"native FMUs not built: they are built on Linux x86_64 only "
+                f"(this is {sys.platform} {platform.machine()})")
+    if find_compiler() is None:
+        return "native FMUs not built: no C compiler found ($CC, sysconfig CC, cc, gcc)"
+    if fmi_headers() is None:
+        return "native FMUs not built: the FMI headers of fmpy (fmpy/c-code) were not found"
+    return None
+
+
+def _token(model: str) -> str:
+    """A GUID that changes whenever the sources, the variables or the flags change."""
+    h = hashlib.sha256()
+    h.update(model_description(model, "").encode())
+    h.update(" ".join(CFLAGS).encode())
+    for f in _c_files():
+        h.update(f.read_bytes())
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"delta-cosim:{model}:{h.hexdigest()}")) + "}"
+
+
+def _compile(model: str, token: str, work: Path, out: Path) -> None:
+    wrapper = FMUS[model][1]
+    (work / "delta_plant_variables.h").write_text(variables_header(model, token))
+    cmd = find_compiler() + list(CFLAGS) + [f"-I{work}", f"-I{NATIVE}", f"-I{fmi_headers()}"]
+    cmd += [str(NATIVE / s) for s in MODEL_SOURCES + (wrapper,)] + ["-o", str(out), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise NativeBuildError(f"compiling {model} failed ({proc.returncode}): {' '.join(cmd)}\n{proc.stderr}")
+
+
+def _zip(path: Path, files: dict) -> None:
+    """A deterministic zip: fixed timestamps, sorted names."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, files[name])
+
+
+def build_native_fmus(out_dir=DEFAULT_OUT) -> dict:
+    """Build both FMUs into ``out_dir``: {"DeltaPlantNative": Path, "DeltaPlantNative3": Path}.
+
+    Returns {} when they cannot be built here (see :func:`unavailable_reason`);
+    raises NativeBuildError when the compiler fails.
+    """
+    if unavailable_reason() is not None:
+        return {}
+    fmi2_dir, fmi3_tuple = _platforms()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    built = {}
+    with tempfile.TemporaryDirectory(prefix="delta_native_") as tmp:
+        for model, (version, _) in FMUS.items():
+            work = Path(tmp) / model
+            work.mkdir()
+            token = _token(model)
+            library = work / f"{model}.so"
+            _compile(model, token, work, library)
+            folder = fmi2_dir if version == 2 else fmi3_tuple
+            path = out / f"{model}.fmu"
+            _zip(path, {"modelDescription.xml": model_description(model, token).encode(),
+                        f"binaries/{folder}/{model}.so": library.read_bytes()})
+            built[model] = path
+    return built
+
+
+if __name__ == "__main__":  # python -m fmus.native.build [out_dir]
+    reason = unavailable_reason()
+    if reason:
+        print(reason)
+    for name, p in build_native_fmus(sys.argv[1] if len(sys.argv) > 1 else DEFAULT_OUT).items():
+        print(f"{name}: {p}")
