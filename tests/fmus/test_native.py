@@ -186,7 +186,7 @@ def test_model_exchange_declares_six_states_and_no_events(native):
 
 @pytest.fixture(scope="module")
 def star_loop():
-    """2 s of the star at 0.5 ms closed by the paper's PID: (reference, gains, components.closed_loop.simulate run)."""
+    """2 s of the star at 0.5 ms closed by the paper's PID: (reference, gains, closed_loop.simulate run)."""
     plan = CartesianPlan.plan(star_waypoints(), 0.08, 1.0)
     reference = Reference(P, plan, JointPlan.from_cartesian(P, plan, 10), "combined", "hold")
     gains = PIDGains(sample_time=H)
