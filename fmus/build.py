@@ -9,8 +9,13 @@ carries, even in a process that has imported ``components`` (ours, or a host's o
 package of that name), and two builds never share modules unless their code is
 identical. The slave module gets the same private prefix.
 
+Where a C compiler is found, each FMU is then repacked with our bootstrap library
+(:mod:`fmus.pythonfmu_shim`), so that it loads in C and C++ hosts as well and leaves
+any process cleanly.
+
 The digest is also the staleness check: :func:`ensure_fmus` rebuilds an FMU whose
-private package is not the one the current sources would give.
+private package is not the one the current sources would give (the digest covers the
+shim's source too), or that lacks the shim where it could have it.
 """
 from __future__ import annotations
 
@@ -24,6 +29,8 @@ import zipfile
 from pathlib import Path
 
 import components
+
+from . import pythonfmu_shim
 
 SOURCES = Path(__file__).resolve().parent / "sources"
 COMPONENTS = Path(components.__file__).resolve().parent
@@ -98,7 +105,7 @@ def private_name(name: str) -> str:
     for key, path in packed_files(SCRIPTS[name]).items():
         digest.update(f"{key}\0".encode() + path.read_bytes() + b"\0")
     for extra in (Path(__file__).read_bytes(), _requirements().encode(), repr(sorted(_OPTIONS.items())).encode(),
-                  importlib.metadata.version("pythonfmu").encode()):
+                  importlib.metadata.version("pythonfmu").encode(), pythonfmu_shim.SOURCE.read_bytes()):
         digest.update(extra + b"\0")
     version = components.__version__.replace(".", "_")
     return f"deltacosim_{version}_{digest.hexdigest()[:10]}"
@@ -141,28 +148,37 @@ def _forget(prefix: str) -> None:
 
 
 def build_fmus(out_dir=DEFAULT_OUT, names=None) -> dict:
-    """Build the FMUs (all, or ``names``) into ``out_dir``; returns {model name: path}."""
+    """Build the FMUs (all, or ``names``) into ``out_dir``; returns {model name: path}.
+
+    Each gets the shim when :func:`fmus.pythonfmu_shim.unavailable_reason` is None.
+    """
     from pythonfmu import FmuBuilder
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     built = {}
-    for name in names or SCRIPTS:
-        if name not in SCRIPTS:
-            raise ValueError(f"unknown FMU {name!r}; known: {sorted(SCRIPTS)}")
-        with tempfile.TemporaryDirectory(prefix="delta_fmu_") as tmp:
-            folder = Path(tmp)
-            script, pkg = _stage(name, folder)
-            req = folder / "requirements.txt"
-            req.write_text(_requirements())
-            try:
-                path = FmuBuilder.build_FMU(script, dest=out, project_files=[pkg, req], **_OPTIONS)
-            finally:
-                # the builder imports the script from its folder and leaves that on sys.path
-                while str(folder) in sys.path:
-                    sys.path.remove(str(folder))
-                _forget(pkg.name)
-        built[name] = Path(path)
+    with tempfile.TemporaryDirectory(prefix="delta_shim_") as shim_dir:
+        shim = None
+        if pythonfmu_shim.unavailable_reason() is None:
+            shim = pythonfmu_shim.compile_shim(Path(shim_dir) / "pythonfmu_shim.so")
+        for name in names or SCRIPTS:
+            if name not in SCRIPTS:
+                raise ValueError(f"unknown FMU {name!r}; known: {sorted(SCRIPTS)}")
+            with tempfile.TemporaryDirectory(prefix="delta_fmu_") as tmp:
+                folder = Path(tmp)
+                script, pkg = _stage(name, folder)
+                req = folder / "requirements.txt"
+                req.write_text(_requirements())
+                try:
+                    path = FmuBuilder.build_FMU(script, dest=out, project_files=[pkg, req], **_OPTIONS)
+                finally:
+                    # the builder imports the script from its folder and leaves that on sys.path
+                    while str(folder) in sys.path:
+                        sys.path.remove(str(folder))
+                    _forget(pkg.name)
+            if shim is not None:
+                pythonfmu_shim.add_shim(path, shim)
+            built[name] = Path(path)
     return built
 
 
@@ -170,9 +186,12 @@ def is_current(name: str, path: Path) -> bool:
     """True when the FMU file at ``path`` carries the private package the current sources give."""
     try:
         with zipfile.ZipFile(path) as z:
-            return f"resources/{private_name(name)}/__init__.py" in z.namelist()
+            names = set(z.namelist())
     except (OSError, zipfile.BadZipFile):
         return False
+    shim_wanted = pythonfmu_shim.unavailable_reason() is None
+    return (f"resources/{private_name(name)}/__init__.py" in names
+            and (pythonfmu_shim.CONFIG_NAME in names or not shim_wanted))
 
 
 def ensure_fmus(out_dir=DEFAULT_OUT) -> dict:

@@ -21,7 +21,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
 from .policy import policy_for
-from .process import remove_folder, temporary_folder
+from .process import needs_hard_exit, remove_folder, temporary_folder
 
 _LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 _FATAL = 4
@@ -48,7 +48,7 @@ class FmuError(RuntimeError):
 
 
 def read_fmu_file(path, interface: str = "coSimulation"):
-    """The model description of the FMU at ``path``, checked for use on this platform.
+    """(model description, archive member names) of the FMU at ``path``, checked for use on this platform.
 
     ``interface`` is the modelDescription element the caller needs ("coSimulation" or
     "modelExchange"). Raises :class:`FmuFileError` naming the file and the reason.
@@ -75,7 +75,7 @@ def read_fmu_file(path, interface: str = "coSimulation"):
         found = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
         raise FmuFileError(path, f"no binary for this platform ({binary} is missing; the FMU has binaries for "
                                  f"{', '.join(found) or 'no platform'})")
-    return md
+    return md, names
 
 
 _SHARED = {}
@@ -98,8 +98,8 @@ class Fmu:
     def __init__(self, path, instance_name: str, logging_on: bool = True):
         self.path = Path(path)
         self.name = instance_name
-        self.md = read_fmu_file(self.path)
-        self.policy = policy_for(self.md)
+        self.md, members = read_fmu_file(self.path)
+        self.policy = policy_for(self.md, members)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.log = []
         self._callbacks = fmi2CallbackFunctions()
@@ -137,6 +137,8 @@ class Fmu:
             raise FmuError(self.name, call, self.time, repr(exc), self.log) from None
 
     def _load(self):
+        if self.policy.hard_exit:
+            needs_hard_exit(f"{self.path.name} ({self.policy.name})")
         self._folder, self._owned = _extraction(self.path, self.policy)
         cs = self.md.coSimulation
         try:

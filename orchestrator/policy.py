@@ -9,7 +9,12 @@ exporters is decided here and handed to it as a :class:`LoadPolicy`.
   "PythonFMU"). Its library keeps interpreter state per loaded copy and loading or
   unloading many copies in one process has crashed it, so each FMU file is extracted
   and its library loaded once per process and never unloaded (the folder is removed
-  when the process leaves).
+  when the process leaves). With the library loaded, the process must also leave
+  without native teardown: pythonfmu 0.7 releases its static interpreter state twice
+  in its exit-time destructors, a write into freed heap (README, known limitations).
+* :data:`PYTHONFMU_SHIMMED`: the same with our bootstrap library in front
+  (``resources/pythonfmu_shim.txt``, :mod:`fmus.pythonfmu_shim`), which resets that
+  state once, in time: such a process may exit normally.
 
 Not policy but the standard, for every FMU: after ``fmi2Fatal`` no function of the
 FMU is called again (FMI 2.0, section 2.1.3), so such an instance is left allocated.
@@ -26,13 +31,18 @@ class LoadPolicy:
 
     name: str                       #: for messages
     share_extraction: bool          #: one extraction (and library) per FMU file per process, never unloaded
+    hard_exit: bool = False         #: once loaded, the process must leave without native teardown
 
 
 STANDARD = LoadPolicy("standard", share_extraction=False)
-PYTHONFMU = LoadPolicy("pythonfmu", share_extraction=True)
+PYTHONFMU = LoadPolicy("pythonfmu", share_extraction=True, hard_exit=True)
+PYTHONFMU_SHIMMED = LoadPolicy("pythonfmu with the delta-cosim shim", share_extraction=True)
+SHIM_MARK = "resources/pythonfmu_shim.txt"
 
 
-def policy_for(model_description) -> LoadPolicy:
-    """The policy for an FMU, from its modelDescription's ``generationTool``."""
+def policy_for(model_description, members=()) -> LoadPolicy:
+    """The policy for an FMU, from its modelDescription's ``generationTool`` and its archive members."""
     tool = (getattr(model_description, "generationTool", None) or "").strip()
-    return PYTHONFMU if tool.lower().startswith("pythonfmu") else STANDARD
+    if not tool.lower().startswith("pythonfmu"):
+        return STANDARD
+    return PYTHONFMU_SHIMMED if SHIM_MARK in members else PYTHONFMU

@@ -8,11 +8,14 @@ One home for two workarounds that concern the whole process rather than one FMU:
 * :class:`InterruptHolder` holds Ctrl-C back while a run is being wound up (results
   flushed, FMUs terminated and freed), so that an interrupt at any moment never loses
   rows or leaves an FMU half closed.
-* :func:`leave` ends the process without native teardown. pythonfmu 0.7's library
-  has been seen to corrupt the heap while a process that used it exits, after every
-  result was written (see README, known limitations); glibc then aborts with status
-  134. The command line, the test session, the benchmarks and the examples leave
-  through here once their output is flushed, so skipping the teardown loses nothing.
+* :func:`leave` ends the process, without native teardown when a library was loaded
+  that needs it (:func:`needs_hard_exit`). pythonfmu 0.7's library, loaded and never
+  unloaded, releases its interpreter state twice in its exit-time destructors, a write
+  into freed heap; glibc then sometimes aborts with status 134 after every result was
+  written (README, known limitations). Our own FMUs carry a shim that prevents it
+  (:mod:`fmus.pythonfmu_shim`); a pythonfmu FMU from elsewhere does not. The command
+  line, the test session, the benchmarks and the examples leave through here once their
+  output is flushed, so skipping the teardown loses nothing.
 """
 from __future__ import annotations
 
@@ -25,6 +28,14 @@ import tempfile
 import threading
 
 _FOLDERS: set = set()
+_HARD_EXIT: list = []
+
+
+def needs_hard_exit(reason: str = "") -> bool:
+    """Note that a library needing a hard exit was loaded (``reason`` says which); True if any was."""
+    if reason and reason not in _HARD_EXIT:
+        _HARD_EXIT.append(reason)
+    return bool(_HARD_EXIT)
 
 
 def temporary_folder(prefix: str) -> str:
@@ -95,8 +106,10 @@ def write_file(path, text: str) -> None:
 
 
 def leave(code: int) -> None:
-    """Remove our temporary folders, flush the standard streams and exit with ``code`` at once,
-    without native teardown of the loaded FMU libraries."""
+    """Exit with ``code``: normally, or, when :func:`needs_hard_exit`, at once after removing our
+    temporary folders and flushing the standard streams, without native teardown."""
+    if not needs_hard_exit():
+        sys.exit(code)
     remove_all_folders()
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -6,10 +6,11 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
-    """Leave without native teardown once pytest has reported (orchestrator.process.leave)."""
-    if _STATUS in config.stash:
-        from orchestrator.process import leave
+    """Leave without native teardown once pytest has reported, if a library that needs it was
+    loaded (orchestrator.process); our own FMUs carry the shim and do not."""
+    from orchestrator.process import leave, needs_hard_exit
 
+    if _STATUS in config.stash and needs_hard_exit():
         leave(config.stash[_STATUS])
 
 
