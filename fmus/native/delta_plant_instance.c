@@ -31,6 +31,7 @@ static void set_defaults(dp_state *s) {
     s->phase = DP_INSTANTIATED;
     for (unsigned vr = 0; vr < DP_N_VR; vr++) s->r[vr] = dp_var_starts[vr];
     s->substeps = DP_SUBSTEPS_START;
+    strcpy(s->passive_link_split, DP_PASSIVE_LINK_SPLIT_START);
 }
 
 dp_instance *dp_new(const char *model_name, const char *instance_name, int model_exchange, int logging_on,
@@ -90,7 +91,8 @@ static int initialise_state(dp_state *s, char *msg, size_t n) {
     }
     const double *r = s->r;
     const dp_params p = {r[DP_VR_la], r[DP_VR_lb], r[DP_VR_R], r[DP_VR_r], r[DP_VR_m_p], r[DP_VR_m_b],
-                         r[DP_VR_m_l], r[DP_VR_I_m], r[DP_VR_m_c], r[DP_VR_payload], r[DP_VR_g]};
+                         r[DP_VR_m_l], r[DP_VR_I_m], r[DP_VR_m_c], r[DP_VR_payload], r[DP_VR_g],
+                         s->passive_link_split};
     if (dp_check_params(&p, msg, n)) return 1;
     dp_model_init(&s->model, &p);
     char bad[MSG] = "";
@@ -269,6 +271,39 @@ dp_status dp_set_integer(dp_instance *inst, unsigned vr, int value) {
     return DP_OK;
 }
 
+static int is_string(unsigned vr) {
+    return vr < DP_N_VR && dp_var_types[vr] == DP_TYPE_STRING && dp_var_kinds[vr] != DP_KIND_NONE;
+}
+
+dp_status dp_get_string(dp_instance *inst, unsigned vr, const char **value) {
+    if (!is_string(vr)) return dp_no_such_variable(inst, "String", vr);
+    *value = inst->s.passive_link_split; /* the only String variable */
+    return DP_OK;
+}
+
+dp_status dp_set_string(dp_instance *inst, unsigned vr, const char *value) {
+    if (!is_string(vr)) return dp_no_such_variable(inst, "String", vr);
+    if (inst->s.phase != DP_INSTANTIATED && inst->s.phase != DP_INITIALIZATION) {
+        dp_log(inst, DP_ERROR, "%s '%s': %s is a fixed parameter: it can only be set before the end of "
+               "initialization", inst->model_name, inst->instance_name, dp_var_names[vr]);
+        return DP_ERROR;
+    }
+    if (!value) {
+        dp_log(inst, DP_ERROR, "%s '%s': %s cannot be set to NULL", inst->model_name, inst->instance_name,
+               dp_var_names[vr]);
+        return DP_ERROR;
+    }
+    const size_t n = strlen(value);
+    if (n > DP_STRING_MAX) {
+        /* no valid value is this long; shorter ones are checked (and named) at the end of initialization */
+        dp_log(inst, DP_ERROR, "%s '%s': a value of %zu bytes for %s is too long (at most %d bytes)",
+               inst->model_name, inst->instance_name, n, dp_var_names[vr], DP_STRING_MAX);
+        return DP_ERROR;
+    }
+    memcpy(inst->s.passive_link_split, value, n + 1);
+    return DP_OK;
+}
+
 dp_status dp_enter_initialization(dp_instance *inst, double start_time) {
     if (dp_require(inst, DP_IN(DP_INSTANTIATED), "EnterInitializationMode") != DP_OK) return DP_ERROR;
     inst->s.time = start_time;
@@ -397,7 +432,7 @@ dp_status dp_get_nominals(dp_instance *inst, double x[], size_t nx) {
 
 /* ---- FMU state ---- */
 
-static const char magic[8] = {'D', 'P', 'N', 'A', 'T', 'I', 'V', '1'};
+static const char magic[8] = {'D', 'P', 'N', 'A', 'T', 'I', 'V', '2'}; /* 2: with passive_link_split */
 
 dp_state *dp_state_copy(const dp_instance *inst) {
     dp_state *copy = malloc(sizeof *copy);

@@ -35,6 +35,7 @@ typedef struct {
     double time;               /* s */
     double r[DP_N_VR];         /* every Real variable by value reference (parameters, inputs, outputs, locals) */
     int substeps;
+    char passive_link_split[DP_STRING_MAX + 1]; /* the String parameter, NUL-terminated */
     dp_model model;            /* constants derived from the parameters at initialisation */
     int position_valid;        /* r[x, y, z] agree with r[theta] */
     int derivatives_valid;     /* r[der(...)] agree with theta, omega, tau */
@@ -63,6 +64,9 @@ dp_status dp_get_real(dp_instance *inst, unsigned vr, double *value);
 dp_status dp_set_real(dp_instance *inst, unsigned vr, double value);
 dp_status dp_get_integer(dp_instance *inst, unsigned vr, int *value);
 dp_status dp_set_integer(dp_instance *inst, unsigned vr, int value);
+/* *value points into the instance: valid until the next call that sets it, restores a state or resets. */
+dp_status dp_get_string(dp_instance *inst, unsigned vr, const char **value);
+dp_status dp_set_string(dp_instance *inst, unsigned vr, const char *value);
 /* An error naming the variable when vr is not a variable of this type. */
 dp_status dp_no_such_variable(const dp_instance *inst, const char *type, unsigned vr);
 

@@ -16,6 +16,8 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+const char *const dp_split_names[DP_N_SPLITS] = {"paper", "uniform_rod"};
+
 /* Sphere centres of ScalarModel._centres: S_i = B_i - r u_i, with sin and cos of theta_i. */
 typedef struct {
     double x, y, z, s, c;
@@ -213,11 +215,13 @@ void dp_model_init(dp_model *m, const dp_params *p) {
         m->ux[i] = cos(alpha[i]);
         m->uy[i] = sin(alpha[i]);
     }
-    /* RobotParameters.I_eq, .m_eq, .arm_mass_moment */
-    m->ieq = p->I_m + (p->m_b / 3.0 + 2.0 * p->m_l / 3.0 + p->m_c) * pow(p->la, 2.0);
-    m->meq = p->m_p + p->m_l + p->payload;
+    /* RobotParameters.elbow_passive_mass, .I_eq, .m_eq, .arm_mass_moment (times g) */
+    const int paper = strcmp(p->passive_link_split, "paper") == 0;
+    const double elbow = paper ? 2.0 * p->m_l / 3.0 : p->m_l / 2.0;
+    m->ieq = p->I_m + (p->m_b / 3.0 + elbow + p->m_c) * pow(p->la, 2.0);
+    m->meq = paper ? p->m_p + p->m_l + p->payload : p->m_p + 1.5 * p->m_l + p->payload;
     m->g = p->g;
-    m->k = (p->m_b / 2.0 + 2.0 * p->m_l / 3.0 + p->m_c) * p->la * p->g;
+    m->k = (p->m_b / 2.0 + elbow + p->m_c) * p->la * p->g;
 }
 
 void dp_repr(double v, char *buf, size_t n) {
@@ -243,7 +247,55 @@ void dp_repr(double v, char *buf, size_t n) {
     snprintf(buf, n, "%.*f", decimals > 0 ? decimals : 1, v);
 }
 
+/* Append text to buf (capacity n, used *j) if it fits whole; 0 when it did not fit. */
+static int append(char *buf, size_t n, size_t *j, const char *text) {
+    const size_t l = strlen(text);
+    if (*j + l >= n) return 0;
+    memcpy(buf + *j, text, l + 1);
+    *j += l;
+    return 1;
+}
+
+void dp_repr_string(const char *v, char *buf, size_t n) {
+    if (n == 0) return;
+    buf[0] = '\0';
+    /* Python quotes with ' unless the text has a ' and no " */
+    const char quote = strchr(v, '\'') && !strchr(v, '"') ? '"' : '\'';
+    const char q[2] = {quote, '\0'};
+    size_t j = 0;
+    if (!append(buf, n, &j, q)) return;
+    for (const unsigned char *c = (const unsigned char *)v; *c; c++) {
+        char one[8];
+        if (*c == '\\') snprintf(one, sizeof one, "\\\\");
+        else if (*c == (unsigned char)quote) snprintf(one, sizeof one, "\\%c", quote);
+        else if (*c == '\t') snprintf(one, sizeof one, "\\t");
+        else if (*c == '\n') snprintf(one, sizeof one, "\\n");
+        else if (*c == '\r') snprintf(one, sizeof one, "\\r");
+        else if (*c < 0x20 || *c == 0x7f) snprintf(one, sizeof one, "\\x%02x", *c);
+        else snprintf(one, sizeof one, "%c", *c);
+        if (!append(buf, n, &j, one)) return;
+    }
+    append(buf, n, &j, q);
+}
+
 int dp_check_params(const dp_params *p, char *msg, size_t n) {
+    int known = 0;
+    for (int i = 0; i < DP_N_SPLITS; i++) known |= strcmp(p->passive_link_split, dp_split_names[i]) == 0;
+    if (!known) {
+        char v[1024], list[256];
+        size_t j = 0;
+        dp_repr_string(p->passive_link_split, v, sizeof v);
+        append(list, sizeof list, &j, "[");
+        for (int i = 0; i < DP_N_SPLITS; i++) {
+            char name[64];
+            dp_repr_string(dp_split_names[i], name, sizeof name);
+            if (i) append(list, sizeof list, &j, ", ");
+            append(list, sizeof list, &j, name);
+        }
+        append(list, sizeof list, &j, "]");
+        snprintf(msg, n, "robot parameter passive_link_split=%s must be one of %s", v, list);
+        return 1;
+    }
     const char *names[11] = {"la", "lb", "R", "r", "m_p", "m_b", "m_l", "I_m", "m_c", "payload", "g"};
     const double values[11] = {p->la, p->lb, p->R, p->r, p->m_p, p->m_b, p->m_l, p->I_m, p->m_c, p->payload, p->g};
     char a[40], b[40];

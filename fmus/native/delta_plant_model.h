@@ -28,7 +28,12 @@ typedef struct {
     double m_c;     /* spherical-joint mass at the elbow, kg */
     double payload; /* payload carried by the platform, kg */
     double g;       /* gravitational acceleration along -Z, m/s^2 */
+    const char *passive_link_split; /* lumping of m_l: "paper" (2/3 at the elbow) or "uniform_rod" (1/2) */
 } dp_params;
+
+/* The valid values of passive_link_split, in the order of components.parameters.PASSIVE_LINK_SPLITS. */
+#define DP_N_SPLITS 2
+extern const char *const dp_split_names[DP_N_SPLITS];
 
 /* Constants of ScalarModel.__init__. */
 typedef struct {
@@ -37,10 +42,11 @@ typedef struct {
     double lb2;     /* lb^2, m^2 */
     double ux[3];   /* u_i = (cos alpha_i, sin alpha_i, 0), alpha_i = 2 (i-1) pi / 3 */
     double uy[3];
-    double ieq;     /* I_eq = I_m + (m_b/3 + 2 m_l/3 + m_c) la^2, kg*m^2 (eq. 22) */
-    double meq;     /* m_eq = m_p + m_l + payload, kg (eqs. 21-22) */
+    /* m_elbow = 2 m_l/3 ("paper") or m_l/2 ("uniform_rod"): RobotParameters.elbow_passive_mass */
+    double ieq;     /* I_eq = I_m + (m_b/3 + m_elbow + m_c) la^2, kg*m^2 (eq. 22) */
+    double meq;     /* m_eq = m_p + m_l + payload ("paper", eqs. 21-22) or m_p + 1.5 m_l + payload, kg */
     double g;       /* m/s^2 */
-    double k;       /* (m_b/2 + 2 m_l/3 + m_c) la g, N*m */
+    double k;       /* arm_mass_moment g = (m_b/2 + m_elbow + m_c) la g, N*m */
 } dp_model;
 
 /* Results of the model functions. */
@@ -50,9 +56,11 @@ enum {
     DP_SINGULAR = 2     /* a division by exactly zero, or a non-finite result */
 };
 
-/* 0 if p is valid, else 1 and a message as RobotParameters.__post_init__ raises. */
+/* 0 if p is valid, else 1 and a message as RobotParameters.__post_init__ raises (in its order:
+ * passive_link_split first, then the numbers). */
 int dp_check_params(const dp_params *p, char *msg, size_t n);
 
+/* The constants of ScalarModel.__init__; p must have passed dp_check_params. */
 void dp_model_init(dp_model *m, const dp_params *p);
 
 /* Platform position p (m) for theta (rad): lower intersection of the three spheres. */
@@ -69,5 +77,8 @@ int dp_rk4_step(const dp_model *m, double th[3], double w[3], const double tau[3
 
 /* A double formatted as Python's repr() does (shortest round-trip digits). */
 void dp_repr(double v, char *buf, size_t n);
+
+/* A string quoted as Python's repr() of a str does (bytes >= 0x80 are copied as they are). */
+void dp_repr_string(const char *v, char *buf, size_t n);
 
 #endif

@@ -160,8 +160,11 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    (void)value;
-    return nvr ? (fmi2Status)dp_no_such_variable(DP(c), "String", vr[0]) : fmi2OK;
+    for (size_t i = 0; i < nvr; i++) {
+        const dp_status st = dp_get_string(DP(c), vr[i], &value[i]);
+        if (st != DP_OK) return (fmi2Status)st;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
@@ -186,8 +189,11 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    (void)value;
-    return nvr ? (fmi2Status)dp_no_such_variable(DP(c), "String", vr[0]) : fmi2OK;
+    for (size_t i = 0; i < nvr; i++) {
+        const dp_status st = dp_set_string(DP(c), vr[i], value[i]);
+        if (st != DP_OK) return (fmi2Status)st;
+    }
+    return fmi2OK;
 }
 
 /* ---- FMU state: the whole instance state (time, states, inputs, parameters, phase) ---- */

@@ -194,6 +194,26 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
     return fmi3OK;
 }
 
+fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, fmi3String values[], size_t nValues) {
+    if (check_counts(instance, nValueReferences, nValues, "fmi3GetString") != fmi3OK) return fmi3Error;
+    for (size_t i = 0; i < nValueReferences; i++) {
+        const dp_status st = dp_get_string(DP(instance), valueReferences[i], &values[i]);
+        if (st != DP_OK) return (fmi3Status)st;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, const fmi3String values[], size_t nValues) {
+    if (check_counts(instance, nValueReferences, nValues, "fmi3SetString") != fmi3OK) return fmi3Error;
+    for (size_t i = 0; i < nValueReferences; i++) {
+        const dp_status st = dp_set_string(DP(instance), valueReferences[i], values[i]);
+        if (st != DP_OK) return (fmi3Status)st;
+    }
+    return fmi3OK;
+}
+
 /* The types this FMU has no variables of: only the empty request succeeds. */
 #define NO_VARIABLES_GET(name, type, label)                                                                     \
     fmi3Status name(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
@@ -221,7 +241,6 @@ NO_VARIABLES_GET(fmi3GetUInt32, fmi3UInt32, "UInt32")
 NO_VARIABLES_GET(fmi3GetInt64, fmi3Int64, "Int64")
 NO_VARIABLES_GET(fmi3GetUInt64, fmi3UInt64, "UInt64")
 NO_VARIABLES_GET(fmi3GetBoolean, fmi3Boolean, "Boolean")
-NO_VARIABLES_GET(fmi3GetString, fmi3String, "String")
 NO_VARIABLES_SET(fmi3SetFloat32, fmi3Float32, "Float32")
 NO_VARIABLES_SET(fmi3SetInt8, fmi3Int8, "Int8")
 NO_VARIABLES_SET(fmi3SetUInt8, fmi3UInt8, "UInt8")
@@ -231,7 +250,6 @@ NO_VARIABLES_SET(fmi3SetUInt32, fmi3UInt32, "UInt32")
 NO_VARIABLES_SET(fmi3SetInt64, fmi3Int64, "Int64")
 NO_VARIABLES_SET(fmi3SetUInt64, fmi3UInt64, "UInt64")
 NO_VARIABLES_SET(fmi3SetBoolean, fmi3Boolean, "Boolean")
-NO_VARIABLES_SET(fmi3SetString, fmi3String, "String")
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues) {

@@ -25,7 +25,7 @@ from components.closed_loop import Reference, simulate
 from components.dynamics import holding_torque
 from components.joint_spline import JointPlan
 from components.kinematics import inverse_kinematics
-from components.parameters import ParameterError, RobotParameters
+from components.parameters import PASSIVE_LINK_SPLITS, ParameterError, RobotParameters
 from components.pid import PIDGains, PIDState, pid_step
 from components.plant import ScalarModel, state_derivative
 from fmus.native import build as native_build
@@ -96,8 +96,14 @@ class Native:
     def set(self, names, values):
         (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(self.refs(names), [float(v) for v in values])
 
+    def get_string(self, names):
+        values = self.fmu.getString(self.refs(names))
+        return [v.decode() if isinstance(v, bytes) else v for v in values]   # fmpy: bytes (FMI 2), str (FMI 3)
+
     def set_start(self, name, value):
-        if self.vars[name].type in ("Integer", "Int32"):
+        if self.vars[name].type == "String":
+            self.fmu.setString(self.refs([name]), [value])
+        elif self.vars[name].type in ("Integer", "Int32"):
             (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(self.refs([name]), [int(value)])
         else:
             self.set([name], [value])
@@ -151,13 +157,18 @@ def test_variables_are_those_of_the_pythonfmu_plant_with_si_units(native, fmu_pa
     mine = {v.name: v for v in md.modelVariables}
     extra = set(mine) - {v.name for v in ours.modelVariables}
     assert extra == ({"time"} if name.endswith("3") else {f"der({s})" for s in V3("theta") + V3("omega")})
-    types = {"Real": ("Real", "Float64"), "Integer": ("Integer", "Int32")}
+    # names, causality, variability, descriptions, types and starts; not value references (masters use names)
+    types = {"Real": ("Real", "Float64"), "Integer": ("Integer", "Int32"), "String": ("String",)}
     for v in ours.modelVariables:
         n = mine[v.name]
         assert (n.causality, n.variability, n.description) == (v.causality, v.variability, v.description), v.name
         assert n.type in types[v.type], v.name
-        if v.start is not None:
+        assert (n.start is None) == (v.start is None), v.name
+        if v.type == "String":
+            assert n.start == v.start, v.name
+        elif v.start is not None:
             assert float(n.start) == float(v.start), v.name
+    assert mine["passive_link_split"].start == RobotParameters().passive_link_split == "paper"
     units = {u.name: u.baseUnit for u in md.unitDefinitions}
     for v in md.modelVariables:
         if v.type in ("Real", "Float64"):
@@ -184,22 +195,27 @@ def test_model_exchange_declares_six_states_and_no_events(native):
 
 # --- co-simulation equals components ------------------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def star_loop():
-    """2 s of the star at 0.5 ms closed by the paper's PID: (reference, gains, closed_loop.simulate run)."""
+@pytest.fixture(scope="module", params=PASSIVE_LINK_SPLITS)
+def star_loop(request):
+    """2 s of the star at 0.5 ms closed by the paper's PID, for one passive-link split:
+    (params, reference, gains, closed_loop.simulate run)."""
+    params = RobotParameters(passive_link_split=request.param)
     plan = CartesianPlan.plan(star_waypoints(), 0.08, 1.0)
-    reference = Reference(P, plan, JointPlan.from_cartesian(P, plan, 10), "combined", "hold")
+    reference = Reference(params, plan, JointPlan.from_cartesian(params, plan, 10), "combined", "hold")
     gains = PIDGains(sample_time=H)
-    return reference, gains, simulate(P, reference, gains, 2.0)
+    return params, reference, gains, simulate(params, reference, gains, 2.0)
 
 
 @pytest.mark.parametrize("name", VERSIONS)
 def test_closed_loop_with_the_fmu_equals_components_simulate(native, star_loop, name):
-    reference, gains, want = star_loop
+    """The C model repeats ScalarModel's floating-point operations in order: the runs are bit-identical."""
+    params, reference, gains, want = star_loop
+    model = ScalarModel(params)
     n = len(want["time"]) - 1
     theta, state = list(reference(0.0).theta), PIDState()
     got = {k: np.empty((n + 1, 3)) for k in ("theta", "omega", "tau")}
-    with Native(native[name]).initialise(theta0=theta) as fmu:
+    with Native(native[name]).initialise(theta0=theta, passive_link_split=params.passive_link_split) as fmu:
+        assert fmu.get_string(["passive_link_split"]) == [params.passive_link_split]
         omega = fmu.get(V3("omega"))
         for k in range(n + 1):
             ref = reference(k * H)
@@ -212,10 +228,10 @@ def test_closed_loop_with_the_fmu_equals_components_simulate(native, star_loop, 
                 out = fmu.get(OUTPUTS)
                 theta, omega = out[:3], out[3:6]
         assert fmu.time() == pytest.approx(n * H, abs=1e-12)
-        np.testing.assert_allclose(out[6:], MODEL.position(theta), atol=1e-12)
+        assert out[6:] == list(model.position(theta))
     diff = {k: float(np.max(np.abs(got[k] - want[k]))) for k in got}
-    print(f"{name}: max |FMU - ScalarModel| over {n} steps: {diff}")
-    assert diff["theta"] <= 1e-12 and diff["omega"] <= 1e-10 and diff["tau"] <= 1e-9
+    print(f"{name} ({params.passive_link_split}): max |FMU - ScalarModel| over {n} steps: {diff}")
+    assert diff == {"theta": 0.0, "omega": 0.0, "tau": 0.0}
     assert np.ptp(want["theta"], axis=0).min() > 0.05   # the robot did draw the star
 
 
@@ -263,10 +279,12 @@ def test_model_exchange_fall_equals_solve_ivp(native):
                                    atol=1e-12)
 
 
-def test_model_exchange_derivatives_equal_scalar_model(native):
+@pytest.mark.parametrize("split", PASSIVE_LINK_SPLITS)
+def test_model_exchange_derivatives_equal_scalar_model(native, split):
     rng = np.random.default_rng(5)
+    model = ScalarModel(RobotParameters(passive_link_split=split))
     with Native(native["DeltaPlantNative"], "ModelExchange") as me:
-        me.initialise(theta0=THETA0)
+        me.initialise(theta0=THETA0, passive_link_split=split)
         fmu = me.fmu
         info = fmu.newDiscreteStates()
         assert not any(info[:5])   # no new discrete states, no termination, no time event
@@ -285,10 +303,10 @@ def test_model_exchange_derivatives_equal_scalar_model(native):
             theta = list(np.array(THETA0) + rng.uniform(-0.4, 0.4, 3))
             omega, tau = list(rng.uniform(-3, 3, 3)), list(rng.uniform(-2, 2, 3))
             try:
-                p = MODEL.position(theta)
+                p = model.position(theta)
             except ValueError:
                 continue
-            want = omega + MODEL.acceleration(theta, omega, tau)
+            want = omega + model.acceleration(theta, omega, tau)
             fmu.setTime(0.01 * k)
             me.set(V3("tau"), tau)
             fmu.setContinuousStates((ctypes.c_double * 6)(*theta, *omega), 6)
@@ -298,8 +316,8 @@ def test_model_exchange_derivatives_equal_scalar_model(native):
             np.testing.assert_allclose(me.get(["x", "y", "z"]), p, atol=1e-15)
             assert fmu.completedIntegratorStep() == (False, False)
             checked += 1
-        print(f"ME derivatives vs ScalarModel.acceleration at {checked} states: max diff {worst:.3g}")
-        assert checked > 40 and worst <= 1e-12
+        print(f"ME derivatives ({split}) vs ScalarModel.acceleration at {checked} states: max diff {worst:.3g}")
+        assert checked > 40 and worst == 0.0
         # a state that cannot be assembled: discard, with the angles named
         fmu.setContinuousStates((ctypes.c_double * 6)(2.5, -1.0, 1.9, 0.0, 0.0, 0.0), 6)
         with pytest.raises(FMICallException) as err:
@@ -313,8 +331,9 @@ def test_model_exchange_derivatives_equal_scalar_model(native):
 @pytest.mark.parametrize("name", VERSIONS)
 def test_fmu_state_round_trip_replays_and_carries_parameters_and_time(native, name):
     rng = np.random.default_rng(11)
-    start = dict(theta0=THETA0, payload=0.4, substeps=2)
-    taus = np.asarray(holding_torque(RobotParameters(payload=0.4), np.array(THETA0))) + rng.normal(0, 0.1, (300, 3))
+    params = RobotParameters(payload=0.4, passive_link_split="uniform_rod")
+    start = dict(theta0=THETA0, payload=0.4, substeps=2, passive_link_split="uniform_rod")
+    taus = np.asarray(holding_torque(params, np.array(THETA0))) + rng.normal(0, 0.1, (300, 3))
 
     def run(fmu, k0, k1):
         out = []
@@ -325,7 +344,7 @@ def test_fmu_state_round_trip_replays_and_carries_parameters_and_time(native, na
         return out
 
     with Native(native[name], name="a").initialise(**start) as a, Native(native[name], name="b").initialise() as b:
-        run(a, 0, 100)
+        at_100 = run(a, 0, 100)[-1]
         state = a.fmu.getFMUState()
         blob = a.fmu.serializeFMUState(state)
         first = run(a, 100, 300)
@@ -333,17 +352,22 @@ def test_fmu_state_round_trip_replays_and_carries_parameters_and_time(native, na
         assert a.time() == pytest.approx(100 * H, abs=1e-15)
         assert a.get(V3("tau")) == list(taus[99])
         second = run(a, 100, 300)
-        # into another instance with default parameters: the state brings payload, substeps and time along
+        # into another instance with default parameters: the state brings payload, substeps, split and time along
+        assert b.get_string(["passive_link_split"]) == ["paper"]
         restored = b.fmu.deserializeFMUState(blob)
         b.fmu.setFMUState(restored)
         b.fmu.freeFMUState(restored)
         assert b.get(["payload"]) == [0.4] and b.time() == pytest.approx(100 * H, abs=1e-15)
+        assert b.get_string(["passive_link_split"]) == ["uniform_rod"]
         get_int = b.fmu.getInt32 if b.fmi3 else b.fmu.getInteger
         assert get_int(b.refs(["substeps"])) == [2]
         third = run(b, 100, 300)
         a.fmu.freeFMUState(state)
     assert first == second == third
     assert first[0] != first[-1]
+    # and it is the uniform-rod model that ran on (substeps 2, payload 0.4)
+    want = _python_run(at_100[:3], at_100[3:6], taus[100:300], H, 2, ScalarModel(params))
+    assert first == [list(row) for row in want]
 
 
 # --- errors -------------------------------------------------------------------------------------------------------
@@ -362,6 +386,11 @@ def _python_error(**kw):
     ({"R": 1.0, "r": 0.1, "la": 0.3}, _python_error(R=1.0, r=0.1, la=0.3)),
     ({"substeps": 0}, "substeps=0 must be an integer >= 1"),
     ({"omega0[2]": math.inf}, "initial state must be finite: omega0[2] = inf"),
+    ({"passive_link_split": "xyz"}, _python_error(passive_link_split="xyz")),
+    ({"passive_link_split": "Paper"}, _python_error(passive_link_split="Paper")),
+    ({"passive_link_split": ""}, _python_error(passive_link_split="")),
+    ({"passive_link_split": "rod's\tend\\"}, _python_error(passive_link_split="rod's\tend\\")),  # repr quoting
+    ({"passive_link_split": "xyz", "la": -0.25}, _python_error(passive_link_split="xyz", la=-0.25)),  # split first
 ])
 def test_bad_parameter_is_an_error_naming_it(native, name, start, expected):
     with Native(native[name]) as fmu:
@@ -419,14 +448,36 @@ def test_leaving_the_workspace_discards_the_step_with_a_message(native, name):
 
 @pytest.mark.parametrize("name", VERSIONS)
 def test_fixed_parameters_and_outputs_cannot_be_set_while_running(native, name):
-    with Native(native[name]).initialise() as fmu:
+    with Native(native[name]).initialise(passive_link_split="uniform_rod") as fmu:
         for var in ("la", "theta[1]"):
             with pytest.raises(FMICallException) as err:
                 fmu.set([var], [0.3])
             assert err.value.status == 3
+        with pytest.raises(FMICallException) as err:
+            fmu.set_start("passive_link_split", "paper")
+        assert err.value.status == 3
         assert "la is a fixed parameter" in fmu.messages()
+        assert "passive_link_split is a fixed parameter" in fmu.messages()
         assert "theta[1] is not an input or a parameter" in fmu.messages()
         assert fmu.get(["la"]) == [P.la]
+        assert fmu.get_string(["passive_link_split"]) == ["uniform_rod"]
+        fmu.fmu.reset()   # back to the start values
+        assert fmu.get_string(["passive_link_split"]) == ["paper"]
+
+
+@pytest.mark.parametrize("name", VERSIONS)
+def test_split_longer_than_kept_is_refused_when_set(native, name):
+    with Native(native[name]) as fmu:
+        with pytest.raises(FMICallException) as err:
+            fmu.set_start("passive_link_split", "u" * 256)
+        assert err.value.status == 3
+        assert "a value of 256 bytes for passive_link_split is too long (at most 255 bytes)" in fmu.messages()
+        assert fmu.get_string(["passive_link_split"]) == ["paper"]
+        fmu.set_start("passive_link_split", "u" * 255)   # kept whole, then named at initialisation
+        assert fmu.get_string(["passive_link_split"]) == ["u" * 255]
+        with pytest.raises(FMICallException):
+            fmu.initialise()
+        assert _python_error(passive_link_split="u" * 255) in fmu.messages()
 
 
 # --- the build ----------------------------------------------------------------------------------------------------
