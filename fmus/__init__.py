@@ -1,6 +1,12 @@
-"""Thin pythonfmu adapters that turn ``components`` into FMI 2.0 co-simulation FMUs.
+"""Our FMUs: thin pythonfmu adapters over ``components`` (``sources/``), the native plant in C
+(``native/``), and how they are built (:mod:`fmus.build`).
 
-``sources/`` holds the three slave scripts and the helper module they share;
-each built FMU carries them, a copy of ``components`` and a
-``resources/requirements.txt``. :func:`fmus.build.build_fmus` builds them.
+Importing this package is cheap: the names below are all it holds.
 """
+
+BUILT_IN = ("DeltaPlanner", "DeltaController", "DeltaPlant", "DeltaMultibody", "DeltaPlantNative",
+            "DeltaPlantNative3")
+"""Every FMU this project builds, by model name (a scenario may name them instead of a file)."""
+
+DEFAULT = ("DeltaPlanner", "DeltaController", "DeltaPlant")
+"""What the paper's experiment needs (pythonfmu only: no compiler, no optional extra)."""

@@ -1,4 +1,12 @@
-"""Build DeltaPlanner.fmu, DeltaController.fmu and DeltaPlant.fmu with pythonfmu.
+"""Build our FMUs: the pythonfmu ones, and the native plant where a C compiler is found.
+
+The built-in FMUs (:data:`fmus.BUILT_IN`): DeltaPlanner, DeltaController and DeltaPlant
+(pythonfmu, what the paper's experiment needs), DeltaMultibody (pythonfmu over MuJoCo,
+with the optional extra ``multibody``), DeltaPlantNative and DeltaPlantNative3 (C,
+:mod:`fmus.native.build`). :func:`unavailable` says in one line why one cannot be built
+here.
+
+A pythonfmu FMU:
 
 Each FMU carries its slave script and, in one private package, the modules of
 ``components`` and of ``sources/`` that the script needs (found by following its
@@ -22,34 +30,64 @@ from __future__ import annotations
 import ast
 import hashlib
 import importlib.metadata
+import importlib.util
 import re
 import sys
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import components
 
-from . import pythonfmu_shim
+from . import BUILT_IN, DEFAULT, pythonfmu_shim
+from .native import build as native
 
 SOURCES = Path(__file__).resolve().parent / "sources"
 COMPONENTS = Path(components.__file__).resolve().parent
 DEFAULT_OUT = Path("build") / "fmus"
 
-#: FMU model name -> slave script
-SCRIPTS = {
-    "DeltaPlanner": "delta_planner_fmu.py",
-    "DeltaController": "delta_controller_fmu.py",
-    "DeltaPlant": "delta_plant_fmu.py",
+_STATEFUL = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True, canHandleVariableCommunicationStepSize=True)
+#: what a vendor's multibody export typically declares: no FMU state, its own fixed step
+_VENDOR = dict(canGetAndSetFMUstate=False, canSerializeFMUstate=False, canHandleVariableCommunicationStepSize=False)
+
+
+@dataclass(frozen=True)
+class PythonFmu:
+    """How one pythonfmu FMU is built."""
+
+    script: str                              #: slave script in sources/
+    options: dict                            #: pythonfmu builder options (capability flags)
+    requirements: tuple = ("numpy", "scipy")  #: distributions for resources/requirements.txt
+    extra: str = ""                          #: the optional extra that installs what it needs
+
+
+PYTHON_FMUS = {
+    "DeltaPlanner": PythonFmu("delta_planner_fmu.py", _STATEFUL),
+    "DeltaController": PythonFmu("delta_controller_fmu.py", _STATEFUL),
+    "DeltaPlant": PythonFmu("delta_plant_fmu.py", _STATEFUL),
+    "DeltaMultibody": PythonFmu("delta_multibody_fmu.py", _VENDOR, ("numpy", "scipy", "mujoco"), "multibody"),
 }
+SCRIPTS = {name: fmu.script for name, fmu in PYTHON_FMUS.items()}
+"""FMU model name -> slave script."""
 
-_OPTIONS = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True,
-                canHandleVariableCommunicationStepSize=True)
+
+def unavailable(name: str):
+    """None when the built-in FMU ``name`` can be built here, else one line saying why not."""
+    if name in native.FMUS:
+        return native.unavailable_reason()
+    if name not in PYTHON_FMUS:
+        raise ValueError(f"unknown FMU {name!r}; known: {list(BUILT_IN)}")
+    for dist in PYTHON_FMUS[name].requirements:
+        if importlib.util.find_spec(dist) is None:
+            return (f"{name}.fmu not built: it needs {dist}, which is not installed "
+                    f"(pip install -e '.[{PYTHON_FMUS[name].extra}]')")
+    return None
 
 
-def _requirements() -> str:
+def _requirements(name: str) -> str:
     lines = []
-    for dist in ("numpy", "scipy"):
+    for dist in PYTHON_FMUS[name].requirements:
         try:
             major = importlib.metadata.version(dist).split(".")[0]
             lines.append(f"{dist}>={major}")
@@ -104,7 +142,8 @@ def private_name(name: str) -> str:
     digest = hashlib.sha256()
     for key, path in packed_files(SCRIPTS[name]).items():
         digest.update(f"{key}\0".encode() + path.read_bytes() + b"\0")
-    for extra in (Path(__file__).read_bytes(), _requirements().encode(), repr(sorted(_OPTIONS.items())).encode(),
+    for extra in (Path(__file__).read_bytes(), _requirements(name).encode(),
+                  repr(sorted(PYTHON_FMUS[name].options.items())).encode(),
                   importlib.metadata.version("pythonfmu").encode(), pythonfmu_shim.SOURCE.read_bytes()):
         digest.update(extra + b"\0")
     version = components.__version__.replace(".", "_")
@@ -147,30 +186,23 @@ def _forget(prefix: str) -> None:
         del sys.modules[module]
 
 
-def build_fmus(out_dir=DEFAULT_OUT, names=None) -> dict:
-    """Build the FMUs (all, or ``names``) into ``out_dir``; returns {model name: path}.
-
-    Each gets the shim when :func:`fmus.pythonfmu_shim.unavailable_reason` is None.
-    """
+def _build_python(names, out: Path) -> dict:
     from pythonfmu import FmuBuilder
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     built = {}
     with tempfile.TemporaryDirectory(prefix="delta_shim_") as shim_dir:
         shim = None
         if pythonfmu_shim.unavailable_reason() is None:
             shim = pythonfmu_shim.compile_shim(Path(shim_dir) / "pythonfmu_shim.so")
-        for name in names or SCRIPTS:
-            if name not in SCRIPTS:
-                raise ValueError(f"unknown FMU {name!r}; known: {sorted(SCRIPTS)}")
+        for name in names:
             with tempfile.TemporaryDirectory(prefix="delta_fmu_") as tmp:
                 folder = Path(tmp)
                 script, pkg = _stage(name, folder)
                 req = folder / "requirements.txt"
-                req.write_text(_requirements())
+                req.write_text(_requirements(name))
                 try:
-                    path = FmuBuilder.build_FMU(script, dest=out, project_files=[pkg, req], **_OPTIONS)
+                    path = FmuBuilder.build_FMU(script, dest=out, project_files=[pkg, req],
+                                                **PYTHON_FMUS[name].options)
                 finally:
                     # the builder imports the script from its folder and leaves that on sys.path
                     while str(folder) in sys.path:
@@ -182,22 +214,46 @@ def build_fmus(out_dir=DEFAULT_OUT, names=None) -> dict:
     return built
 
 
+def build_fmus(out_dir=DEFAULT_OUT, names=None) -> dict:
+    """Build FMUs into ``out_dir``; returns {model name: path}.
+
+    ``names``: the built-in FMUs to build; by default every one that can be built here
+    (:func:`unavailable` says why one cannot). A pythonfmu FMU gets the shim when
+    :func:`fmus.pythonfmu_shim.unavailable_reason` is None.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if names is None:
+        names = [n for n in BUILT_IN if unavailable(n) is None]
+    for name in names:
+        why = unavailable(name)
+        if why is not None:
+            raise ValueError(why)
+    built = _build_python([n for n in names if n in PYTHON_FMUS], out)
+    if any(n in native.FMUS for n in names):
+        built.update({n: p for n, p in native.build_native_fmus(out).items() if n in names})
+    return {n: built[n] for n in names}
+
+
 def is_current(name: str, path: Path) -> bool:
-    """True when the FMU file at ``path`` carries the private package the current sources give."""
+    """True when the FMU file at ``path`` is what the current sources would build."""
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
-    except (OSError, zipfile.BadZipFile):
+            description = z.read("modelDescription.xml") if name in native.FMUS else b""
+    except (OSError, KeyError, zipfile.BadZipFile):
         return False
+    if name in native.FMUS:
+        return native.is_current(name, description)
     shim_wanted = pythonfmu_shim.unavailable_reason() is None
     return (f"resources/{private_name(name)}/__init__.py" in names
             and (pythonfmu_shim.CONFIG_NAME in names or not shim_wanted))
 
 
-def ensure_fmus(out_dir=DEFAULT_OUT) -> dict:
-    """The FMUs in ``out_dir``, (re)built when missing or not built from the current sources."""
+def ensure_fmus(out_dir=DEFAULT_OUT, names=DEFAULT) -> dict:
+    """The built-in FMUs ``names`` in ``out_dir``, (re)built when missing or not built from the current sources."""
     out = Path(out_dir)
-    paths = {name: out / f"{name}.fmu" for name in SCRIPTS}
+    paths = {name: out / f"{name}.fmu" for name in names}
     stale = [n for n, p in paths.items() if not is_current(n, p)]
     if stale:
         paths.update(build_fmus(out, stale))

@@ -119,14 +119,22 @@ typedef struct {
 
 static void say(const fmi2CallbackFunctions *cb, const char *instance, fmi2Status status,
                 const char *fmt, ...) {
-    char msg[4096];
+    char msg[4096], escaped[8192];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
+    /* the logger's message is a printf format: pass the text itself, with every '%' doubled,
+     * so that hosts that format it and hosts that print it as it is both show the text */
+    size_t j = 0;
+    for (size_t i = 0; msg[i] && j + 2 < sizeof escaped; i++) {
+        if (msg[i] == '%') escaped[j++] = '%';
+        escaped[j++] = msg[i];
+    }
+    escaped[j] = 0;
     if (cb && cb->logger)
         cb->logger(cb->componentEnvironment, instance ? instance : "", status,
-                   status == fmi2OK ? "logAll" : "logStatusError", "%s", msg);
+                   status == fmi2OK ? "logAll" : "logStatusError", escaped);
     else
         fprintf(stderr, "%s: %s\n", SHIM, msg);
 }

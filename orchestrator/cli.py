@@ -38,10 +38,15 @@ class Progress:
         self.stream.flush()
 
 
-def _fmu_paths(fmu_dir):
-    from fmus.build import ensure_fmus
+def _fmu_paths(fmu_dir, scenario):
+    """Our FMUs that the scenario uses, built if missing or stale; one it cannot have is a scenario error."""
+    from fmus.build import ensure_fmus, unavailable
 
-    return ensure_fmus(fmu_dir)
+    for name in scenario.built_in:
+        why = unavailable(name)
+        if why is not None:
+            raise ScenarioError(f"{scenario.source}: {why}")
+    return ensure_fmus(fmu_dir, scenario.built_in)
 
 
 def _planner_settings(scenario):
@@ -134,15 +139,21 @@ def _summary(metrics: dict, out_dir: Path) -> str:
 
 
 def cmd_build(args):
-    from fmus.build import build_fmus
+    from fmus import BUILT_IN
+    from fmus.build import build_fmus, unavailable
+    from fmus.pythonfmu_shim import unavailable_reason as shim_missing
 
     for name, path in build_fmus(args.out).items():
         print(f"{name}: {path}")
+    skipped = [unavailable(n) for n in BUILT_IN if unavailable(n) is not None]
+    for line in dict.fromkeys(skipped + [shim_missing()]):
+        if line:
+            print(line)
 
 
 def cmd_run(args):
     scenario = _prepare(args, args.mode)
-    paths = _fmu_paths(args.fmu_dir)
+    paths = _fmu_paths(args.fmu_dir, scenario)
     out = Path(args.out)
     metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval)
     print(_summary(metrics, out))
@@ -152,10 +163,10 @@ def cmd_compare(args):
     from .plots import comparison_plots
 
     out = Path(args.out)
-    paths = _fmu_paths(args.fmu_dir)
     runs, metrics = {}, {}
     for mode in ("cartesian", "combined"):
         scenario = _prepare(args, mode)
+        paths = _fmu_paths(args.fmu_dir, scenario)
         metrics[mode], runs[mode] = _run_one(scenario, paths, out / mode, mode, args.output_interval)
     reduction = reduction_percent(metrics["cartesian"], metrics["combined"])
     doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,

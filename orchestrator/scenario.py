@@ -14,9 +14,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from components.stepping import whole_steps
+from fmus import BUILT_IN as BUILTIN_FMUS
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
-BUILTIN_FMUS = ("DeltaPlanner", "DeltaController", "DeltaPlant")
 
 #: the plant contract: variable -> causality (README, "The FMU interface")
 PLANT_CONTRACT = {**{f"tau[{i}]": "input" for i in (1, 2, 3)},
@@ -49,6 +49,11 @@ class Scenario:
     step_size: float             #: s
     metrics: dict
     source: str = "<built-in>"
+
+    @property
+    def built_in(self) -> tuple:
+        """The built-in FMUs this scenario uses (by model name)."""
+        return tuple(dict.fromkeys(s.fmu for s in self.fmus if s.fmu in BUILTIN_FMUS))
 
     @property
     def steps(self) -> int:

@@ -21,14 +21,8 @@ model does.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
-import os
 import platform
-import shlex
-import shutil
-import subprocess
 import sys
-import sysconfig
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
@@ -38,6 +32,8 @@ from pathlib import Path
 
 from components import parameters as _parameters
 from components.parameters import RobotParameters
+
+from ..toolchain import ToolchainError, compile_library, missing
 
 NATIVE = Path(__file__).resolve().parent
 DEFAULT_OUT = Path("build") / "fmus"
@@ -343,25 +339,6 @@ def source_files() -> list[Path]:
     return _c_files() + [Path(__file__).resolve(), Path(_parameters.__file__).resolve()]
 
 
-def fmi_headers() -> Path | None:
-    """The FMI 2.0 and 3.0 headers fmpy ships (``fmpy/c-code``), found without importing fmpy."""
-    spec = importlib.util.find_spec("fmpy")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    path = Path(list(spec.submodule_search_locations)[0]) / "c-code"
-    return path if (path / "fmi2Functions.h").exists() and (path / "fmi3Functions.h").exists() else None
-
-
-def find_compiler() -> list[str] | None:
-    """The C compiler command: $CC, Python's sysconfig CC, cc or gcc, whichever is found first."""
-    candidates = [os.environ.get("CC", ""), sysconfig.get_config_var("CC") or "", "cc", "gcc"]
-    for cand in candidates:
-        words = shlex.split(cand)
-        if words and shutil.which(words[0]):
-            return [shutil.which(words[0])] + words[1:]
-    return None
-
-
 def _platforms() -> tuple[str, str] | None:
     """(FMI 2.0 binaries folder, FMI 3.0 platform tuple) of this machine, or None if not supported."""
     if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
@@ -374,11 +351,8 @@ def unavailable_reason() -> str | None:
     if _platforms() is None:
         return (f"native FMUs not built: they are built on Linux x86_64 only "
                 f"(this is {sys.platform} {platform.machine()})")
-    if find_compiler() is None:
-        return "native FMUs not built: no C compiler found ($CC, sysconfig CC, cc, gcc)"
-    if fmi_headers() is None:
-        return "native FMUs not built: the FMI headers of fmpy (fmpy/c-code) were not found"
-    return None
+    why = missing()
+    return None if why is None else f"native FMUs not built: {why}"
 
 
 def _token(model: str) -> str:
@@ -391,14 +365,24 @@ def _token(model: str) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"delta-cosim:{model}:{h.hexdigest()}")) + "}"
 
 
+def is_current(model: str, description: bytes) -> bool:
+    """True when a built FMU's modelDescription.xml carries the token the current sources give
+    (the token covers the C sources, the variables table and the flags)."""
+    try:
+        root = ET.fromstring(description)
+    except ET.ParseError:
+        return False
+    return (root.get("guid") or root.get("instantiationToken")) == _token(model)
+
+
 def _compile(model: str, token: str, work: Path, out: Path) -> None:
     wrapper = FMUS[model][1]
     (work / "delta_plant_variables.h").write_text(variables_header(model, token))
-    cmd = find_compiler() + list(CFLAGS) + [f"-I{work}", f"-I{NATIVE}", f"-I{fmi_headers()}"]
-    cmd += [str(NATIVE / s) for s in MODEL_SOURCES + (wrapper,)] + ["-o", str(out), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise NativeBuildError(f"compiling {model} failed ({proc.returncode}): {' '.join(cmd)}\n{proc.stderr}")
+    try:
+        compile_library([NATIVE / s for s in MODEL_SOURCES + (wrapper,)], out, CFLAGS, include=(work, NATIVE),
+                        libraries=("m",))
+    except ToolchainError as exc:
+        raise NativeBuildError(str(exc)) from None
 
 
 def _zip(path: Path, files: dict) -> None:

@@ -7,7 +7,7 @@ import numpy as np
 
 import components.joint_spline as tree_joint_spline
 from components.planner import PlannerSettings
-from fmus.build import SCRIPTS, is_current, private_name
+from fmus.build import PYTHON_FMUS, is_current, private_name
 from orchestrator.fmu import Fmu
 
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
@@ -20,6 +20,8 @@ def _packed(path):
 
 def test_no_fmu_ships_a_top_level_components_package(fmu_paths):
     for name, path in fmu_paths.items():
+        if name not in PYTHON_FMUS:
+            continue
         packed = _packed(path)
         assert not any(n.startswith("resources/components/") for n in packed), name
         package = private_name(name)
@@ -50,16 +52,16 @@ def test_planner_fmu_runs_its_packed_copy_not_the_working_tree(fmu_paths, monkey
 
 def test_each_fmu_ships_only_the_modules_it_imports(fmu_paths):
     """Every module packed is imported once the FMU has run: nothing is shipped that is not needed."""
-    for name, path in fmu_paths.items():
+    for name in PYTHON_FMUS:
+        path = fmu_paths[name]
         with Fmu(path, "probe") as fmu:
             fmu.instantiate(0.0)
             if name == "DeltaPlant":
                 for i in (1, 2, 3):
                     fmu.set(f"theta0[{i}]", 0.17135)
             fmu.exit_initialization()
-            fmu.do_step(0.0, 5e-4)
+            fmu.do_step(0.0, float(fmu.md.defaultExperiment.stepSize) if name == "DeltaMultibody" else 5e-4)
         package = private_name(name)
         shipped = {Path(n).stem for n in _packed(path) if n.startswith(f"resources/{package}/")} - {"__init__"}
         imported = {m.split(".", 1)[1] for m in sys.modules if m.startswith(package + ".")}
         assert shipped == imported, (name, shipped ^ imported)
-    assert set(fmu_paths) == set(SCRIPTS)

@@ -34,7 +34,7 @@ def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0, in_
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=300)
     err = seen + err
-    csv, error, metrics = out_dir / "results.csv", out_dir / "error.txt", out_dir / "metrics.json"
+    csv, error = out_dir / "results.csv", out_dir / "error.txt"
     if proc.returncode == 0:
         return OUTCOMES[0]
     assert proc.returncode == 130, f"exit status {proc.returncode} after a Ctrl-C at {delay:.3f} s:\n{err[-2000:]}"
