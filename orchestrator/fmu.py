@@ -226,12 +226,17 @@ class Fmu:
     def set_reals(self, refs, values):
         self._call("fmi2SetReal", self._slave.setReal, refs, values)
 
-    def real_reader(self, refs):
-        """A function returning the Reals at ``refs`` as a list, on arrays built once.
+    def output_names(self) -> list:
+        """Every output variable, in modelDescription order."""
+        return [v.name for v in self.md.modelVariables if v.causality == "output"]
+
+    def real_reader(self, names):
+        """A function returning the Reals ``names`` as a list, on arrays built once.
 
         fmpy's getReal builds its ctypes arrays on every call; in the master's loop
         (20,000 steps a run) reusing them saves about 3.5 us a call.
         """
+        refs = self.refs(names)
         n, vr, buf = len(refs), (fmi2ValueReference * len(refs))(*refs), (fmi2Real * len(refs))()
         fn, comp = self._slave.fmi2GetReal, self._slave.component
 
@@ -240,8 +245,9 @@ class Fmu:
             return buf[:]
         return read
 
-    def real_writer(self, refs):
-        """A function setting the Reals at ``refs`` from a sequence, on arrays built once."""
+    def real_writer(self, names):
+        """A function setting the Reals ``names`` from a sequence, on arrays built once."""
+        refs = self.refs(names)
         n, vr, buf = len(refs), (fmi2ValueReference * len(refs))(*refs), (fmi2Real * len(refs))()
         fn, comp = self._slave.fmi2SetReal, self._slave.component
 

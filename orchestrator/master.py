@@ -1,14 +1,23 @@
-"""The master algorithm: fixed-step co-simulation of FMUs connected by variable name.
+"""The master algorithm: fixed-step, multi-rate co-simulation of FMUs connected by variable name.
 
-At each communication point t_k = t0 + k h (from a step counter) the master first
-reads the outputs that depend on no input (ModelStructure dependencies), then
-goes through the FMUs in scenario order (Gauss-Seidel): it sets each FMU's inputs
-from the latest outputs of their sources and re-reads the outputs of an FMU with
-direct feedthrough, so the controller answers at t_k for inputs at t_k. Then it
-hands the row (every output of every FMU) to the recorder and steps every FMU over
-[t_k, t_k + h]. What is kept of the rows, and how, is the observers' business
+Each FMU steps at its own communication step, a whole multiple r_i of the master step
+h (``step_size`` under ``[fmus.<instance>]``; by default the step a fixed-step FMU
+declares, else h). At each master communication point t_k = t0 + k h (from a step
+counter) the master first reads the outputs that depend on no input (ModelStructure
+dependencies) of the FMUs whose step ends there, then goes through the FMUs in
+scenario order (Gauss-Seidel): at the start of each of its own steps it sets an
+FMU's inputs from the latest outputs of their sources and re-reads the outputs of
+an FMU with direct feedthrough, so the controller answers at t_k for inputs at t_k.
+Between its steps an FMU's outputs are held (sample and hold). Then it hands the
+row (every output of every FMU) to the recorder and steps every FMU whose step
+starts at t_k over [t_k, t_k + r_i h]. With every r_i = 1 this is the single-rate
+algorithm, value for value.
+
+What is kept of the rows, and how, is the observers' business
 (:mod:`orchestrator.recording`); how long each call takes is a wrapper's
-(:mod:`orchestrator.timing`): neither is woven into the algorithm.
+(:mod:`orchestrator.timing`): neither is woven into the algorithm. An FMU with a
+contract is seen through its port maps (:mod:`orchestrator.ports`). The master calls
+only the functions every FMI 2.0 co-simulation FMU has: no FMU state, no rollback.
 """
 from __future__ import annotations
 
@@ -19,16 +28,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components.stepping import same_step
+from components.stepping import same_step, whole_steps
 
+from .contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
 from .fmu import Fmu, FmuError, FmuFileError
+from .ports import resolve
 from .process import InterruptHolder
 from .recording import MemoryObserver, Recorder, Results
-from .scenario import CONTRACTS, Scenario, ScenarioError
-
-
-class ContractError(ScenarioError):
-    """An FMU lacks variables of its contract or has them with the wrong causality."""
+from .scenario import Scenario, ScenarioError
 
 
 class InitialisationError(ScenarioError):
@@ -45,20 +52,6 @@ class CosimError(RuntimeError):
     def __init__(self, message: str, results: "Results", interrupted: bool = False):
         super().__init__(message)
         self.results, self.interrupted, self.teardown = results, interrupted, {}
-
-
-def check_contract(fmu: Fmu, contract: str) -> None:
-    """Refuse an FMU that lacks a contract variable or has one with the wrong causality."""
-    problems = []
-    for name, causality in CONTRACTS[contract].items():
-        var = fmu.variables.get(name)
-        if var is None:
-            problems.append(f"missing {causality} {name}")
-        elif var.causality != causality:
-            problems.append(f"{name} has causality {var.causality}, expected {causality}")
-    if problems:
-        raise ContractError(f"FMU '{fmu.name}' ({fmu.path.name}) does not meet the {contract} contract: "
-                            + "; ".join(problems))
 
 
 def _expand(fmu: Fmu, name: str) -> list:
@@ -84,24 +77,40 @@ def _pairs(fmus: dict, pairs) -> list:
     return out
 
 
-def _check_capabilities(specs, fmus, step: float):
-    """Refuse what an FMU's capability flags forbid: another step than its fixed one,
-    or a second instance of an FMU that allows one per process."""
-    seen = {}
-    for spec in specs:
+def _fixed_step(fmu):
+    """The step (s) an FMU that cannot handle a variable communication step declares, or None."""
+    experiment = fmu.md.defaultExperiment
+    if fmu.capability("canHandleVariableCommunicationStepSize") or experiment is None or experiment.stepSize is None:
+        return None
+    return float(experiment.stepSize)
+
+
+def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
+    """Each instance's communication step (s), checked: a whole multiple of the master step that divides the
+    run, and a fixed-step FMU's own step. Refuses a second instance of a once-per-process FMU."""
+    h, span, steps, seen = scenario.step_size, scenario.stop_time - scenario.start_time, {}, {}
+    for spec in scenario.fmus:
         fmu = fmus[spec.name]
-        fixed = fmu.md.defaultExperiment.stepSize if fmu.md.defaultExperiment is not None else None
-        if not fmu.capability("canHandleVariableCommunicationStepSize") and fixed is not None:
-            if not same_step(float(fixed), step):
-                raise ScenarioError(f"FMU '{spec.name}' ({fmu.path.name}) cannot handle a variable communication "
-                                    f"step and declares stepSize = {fixed} s, but the master steps {step!r} s: "
-                                    f"set [master].step_size = {fixed}")
+        fixed = _fixed_step(fmu)
+        step = spec.step_size if spec.step_size is not None else (fixed if fixed is not None else h)
+        where = f"FMU '{spec.name}' ({fmu.path.name})"
+        if fixed is not None and not same_step(fixed, step):
+            raise ScenarioError(f"{where} cannot handle a variable communication step and declares stepSize = "
+                                f"{fixed} s, but [fmus.{spec.name}].step_size is {step!r} s")
+        if not whole_steps(step, h):
+            raise ScenarioError(f"{where}: its step {step!r} s is not a whole multiple of the master step "
+                                f"[master].step_size = {h!r} s")
+        if whole_steps(span, step) is None:
+            raise ScenarioError(f"{where}: the run of {span!r} s (stop_time - start_time) is not a whole number of "
+                                f"its steps of {step!r} s")
+        steps[spec.name] = h if whole_steps(step, h) == 1 else step
         if fmu.capability("canBeInstantiatedOnlyOncePerProcess"):
             key = fmu.md.guid
             if key in seen:
                 raise ScenarioError(f"FMU '{spec.name}' and '{seen[key]}' are the same FMU ({fmu.path.name}), "
                                     f"which can be instantiated only once per process")
             seen[key] = spec.name
+    return steps
 
 
 @dataclass
@@ -114,6 +123,8 @@ class _Member:
     output_names: list           #: all its outputs, recorded
     offset: int                  #: position of its first output in the row
     feedthrough: bool            #: an output depends directly on a connected input
+    step: float                  #: its communication step, s
+    ratio: int                   #: its step in master steps
     read: object = None          #: set once instantiated: () -> list of outputs
     write: object = None         #: set once instantiated: (values) -> None
 
@@ -125,16 +136,16 @@ def _parameters(spec, step: float) -> dict:
     return params
 
 
-def _wire(scenario: Scenario, fmus: dict):
+def _wire(scenario: Scenario, fmus: dict, steps: dict):
     """Check names and causalities and lay out the row; returns (members, initial links, names)."""
     order = [s.name for s in scenario.fmus]
     for spec in scenario.fmus:
-        for key in _parameters(spec, scenario.step_size):
+        for key in _parameters(spec, steps[spec.name]):
             if key not in fmus[spec.name].variables:
                 raise ScenarioError(f"[fmus.{spec.name}.parameters].{key}: FMU '{spec.name}' "
                                     f"({fmus[spec.name].path.name}) has no variable '{key}'")
     links, initial = _pairs(fmus, scenario.connections), _pairs(fmus, scenario.initial)
-    outputs = {i: [v.name for v in f.md.modelVariables if v.causality == "output"] for i, f in fmus.items()}
+    outputs = {i: f.output_names() for i, f in fmus.items()}
     for ia, x, ib, y in links + initial:
         if x not in outputs[ia]:
             raise ScenarioError(f"'{ia}.{x}' is not an output of FMU '{ia}'")
@@ -150,23 +161,23 @@ def _wire(scenario: Scenario, fmus: dict):
         # missing dependencies mean "depends on every input"
         feedthrough = bool(mine) and any(u.dependencies is None or u.dependencies for u in fmus[i].md.outputs)
         members.append(_Member(fmus[i], [y for y, _ in mine], [p for _, p in mine], outputs[i], offsets[i],
-                               feedthrough))
+                               feedthrough, steps[i], whole_steps(steps[i], scenario.step_size)))
     return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
 
 
-def _initialise(scenario: Scenario, fmus: dict, members, initial) -> None:
+def _initialise(scenario: Scenario, fmus: dict, members, initial, steps: dict) -> None:
     """Instantiate, set parameters, then leave initialisation in order, applying initial links."""
     for spec in scenario.fmus:
         fmus[spec.name].instantiate(scenario.start_time, scenario.stop_time)
-        for key, value in _parameters(spec, scenario.step_size).items():
+        for key, value in _parameters(spec, steps[spec.name]).items():
             fmus[spec.name].set(key, value)
     for m in members:
         for ia, x, ib, y in initial:
             if ib == m.fmu.name:
                 m.fmu.set(y, fmus[ia].get(x))
         m.fmu.exit_initialization()
-        m.read = m.fmu.real_reader(m.fmu.refs(m.output_names))
-        m.write = m.fmu.real_writer(m.fmu.refs(m.input_names)) if m.input_names else None
+        m.read = m.fmu.real_reader(m.output_names)
+        m.write = m.fmu.real_writer(m.input_names) if m.input_names else None
 
 
 def _not_finite(m, values, t: float) -> None:
@@ -176,21 +187,23 @@ def _not_finite(m, values, t: float) -> None:
             raise FmuError(m.fmu.name, "fmi2GetReal", t, f"output {name} = {value!r} is not finite", m.fmu.log)
 
 
-def _exchange(members, row: list, t: float) -> None:
-    """Fill the row at the communication point t (s), in Gauss-Seidel order.
+def _exchange(members, row: list, t: float, k: int) -> None:
+    """Fill the row at the communication point t = t0 + k h (s), in Gauss-Seidel order.
 
-    Every output read is checked: the sum of finite values minus itself is 0, of a NaN
-    or an infinity (or an overflowing sum, then checked value by value) it is not.
+    An FMU is read and fed only at the start of its own steps (k a multiple of its
+    ratio); between them its outputs stay in the row (held). Every output read is
+    checked: the sum of finite values minus itself is 0, of a NaN or an infinity (or
+    an overflowing sum, then checked value by value) it is not.
     """
     for m in members:  # outputs that depend on no input are final right after the step ...
-        if not m.feedthrough:
+        if not m.feedthrough and k % m.ratio == 0:
             values = m.read()
             s = sum(values)
             if s - s:
                 _not_finite(m, values, t)
             row[m.offset:m.offset + len(m.output_names)] = values
     for m in members:  # ... the others are read once their inputs are set at t
-        if m.write is not None:
+        if m.write is not None and k % m.ratio == 0:
             m.fmu.time = t
             m.write([row[p] for p in m.sources])
             if m.feedthrough:
@@ -241,11 +254,13 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
         holder.watch()
         for spec in scenario.fmus:
             fmu = stack.enter_context(Fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name))
+            if instrument is not None:
+                fmu = instrument(fmu)
             if spec.contract:
-                check_contract(fmu, spec.contract)
-            fmus[spec.name] = instrument(fmu) if instrument is not None else fmu
-        _check_capabilities(scenario.fmus, fmus, h)
-        members, initial, names = _wire(scenario, fmus)
+                fmu = resolve(fmu, spec.contract, spec.ports, f"{scenario.source}: [fmus.{spec.name}]")
+            fmus[spec.name] = fmu
+        steps = fmu_steps(scenario, fmus)
+        members, initial, names = _wire(scenario, fmus, steps)
         row = [0.0] * len(names)
         clock = _time.perf_counter
         wall0, t = clock(), t0
@@ -253,10 +268,11 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
         def results(complete: bool, message: str = "") -> Results:
             time, data = memory.arrays() if memory is not None else (np.zeros(0), np.zeros((0, len(names))))
             last = recorder.last_time if recorder.last_time is not None else float("nan")
-            return Results(names, time, data, complete, message, clock() - wall0, h, recorder.rows_seen, last)
+            return Results(names, time, data, complete, message, clock() - wall0, h, recorder.rows_seen, last,
+                           dict(steps))
 
         try:
-            _initialise(scenario, fmus, members, initial)
+            _initialise(scenario, fmus, members, initial, steps)
         except (FmuError, FmuFileError) as exc:
             holder.hold()
             if holder.received:   # the interrupt landed inside an FMU's own code
@@ -268,16 +284,17 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
         except KeyboardInterrupt:
             holder.hold()
             raise
-        recorder.start(names, n)
+        recorder.start(names, n, steps)
         complete = False
         try:
             for k in range(n + 1):
                 t = t0 + k * h
-                _exchange(members, row, t)
+                _exchange(members, row, t, k)
                 recorder.add(k, t, row)
                 if k < n:
                     for m in members:
-                        m.fmu.do_step(t, h)
+                        if k % m.ratio == 0:
+                            m.fmu.do_step(t, m.step)
                 if progress is not None:
                     progress(k, n)
             complete = True

@@ -2,16 +2,24 @@
 
 Signal names come from the scenario's [metrics] table. The metrics are computed
 on the fly from every row the master produces (:class:`MetricsObserver`), whatever
-the output interval of the results file, without holding the rows. Rates are first
-differences divided by the step of the FMU that produces the signal (a held signal
-then shows its true rate, not a spike); the reference jerk is the first difference
-of the reference acceleration.
+the output interval of the results file, without holding the rows.
+
+Each FMU's signals are taken at its own communication points: a signal is sampled
+on the rows where its FMU's step starts (elsewhere it is held), the tracking error
+on the rows where both the reference's and the measurement's FMUs have fresh
+values. Rates are first differences of those samples divided by the producing FMU's
+step (a held signal then shows its true rate, not a spike); the reference jerk is
+the first difference of the reference acceleration. With one rate for every FMU
+that is every row.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from components.cartesian import distance_to_polyline
+from components.stepping import whole_steps
 
 from .recording import signal_columns
 
@@ -68,8 +76,9 @@ class _PeakRate:
 class MetricsObserver:
     """The metrics of one run, updated from each chunk of rows (lists are per joint 1-3).
 
-    ``steps`` maps an FMU instance name to its communication step (s); signals of an
-    instance not listed use ``step_size``.
+    Rates divide by the communication step of the instance that produces the signal,
+    as the run reports it (``start``), or as ``steps`` ({instance: s}) gives it; an
+    instance in neither uses ``step_size``.
     """
 
     def __init__(self, spec: dict, step_size: float, mode: str = "", waypoints=None, steps=None):
@@ -81,7 +90,12 @@ class MetricsObserver:
     def _step(self, signal: str) -> float:
         return self.steps.get(signal.split(".", 1)[0], self.step_size)
 
-    def start(self, names, steps):
+    def _ratio(self, *signals) -> int:
+        """Master steps between the rows where every one of ``signals`` is fresh."""
+        return math.lcm(*(whole_steps(self._step(s), self.step_size) or 1 for s in signals))
+
+    def start(self, names, steps, fmu_steps=None):
+        self.steps = {**(fmu_steps or {}), **self.steps}
         spec = self.spec
         col = lambda key: signal_columns(names, spec[key])  # noqa: E731
         self._ref, self._meas, self._tau = col("reference"), col("measured"), col("torque")
@@ -96,19 +110,23 @@ class MetricsObserver:
         if "reference_position" in spec and self.waypoints is not None:
             self._path = [names.index(n) for n in spec["reference_position"]]
             self._deviation = 0.0
+        self._every = {"error": self._ratio(spec["reference"], spec["measured"]), "tau": self._ratio(spec["torque"]),
+                       "acc": self._ratio(spec.get("reference_acceleration", spec["reference"])),
+                       "path": self._ratio(spec.get("reference_position", [spec["reference"]])[0])}
 
     def chunk(self, k, t, rows):
-        error = rows[:, self._ref] - rows[:, self._meas]
-        tau = rows[:, self._tau]
+        fresh = {key: rows if every == 1 else rows[k % every == 0] for key, every in self._every.items()}
+        error = fresh["error"][:, self._ref] - fresh["error"][:, self._meas]
+        tau = fresh["tau"][:, self._tau]
         self._error_peak.add(error)
         self._error_rms.add(error)
         self._tau_peak.add(tau)
         self._tau_rms.add(tau)
         self._tau_rate.add(tau)
         if self._acc is not None:
-            self._jerk.add(rows[:, self._acc])
-        if self._path is not None:
-            self._deviation = max(self._deviation, float(np.max(distance_to_polyline(rows[:, self._path],
+            self._jerk.add(fresh["acc"][:, self._acc])
+        if self._path is not None and len(fresh["path"]):
+            self._deviation = max(self._deviation, float(np.max(distance_to_polyline(fresh["path"][:, self._path],
                                                                                      self.waypoints))))
         self.rows += len(t)
         self.first_time = float(t[0]) if self.first_time is None else self.first_time
@@ -133,6 +151,7 @@ class MetricsObserver:
             out["peak_path_deviation_m"] = self._deviation
         out["steps"] = max(self.rows - 1, 0)
         out["step_size_s"] = self.step_size
+        out["fmu_steps_s"] = dict(self.steps)
         out["wall_time_s"] = wall_time_s
         simulated = (self.last_time - self.first_time) if self.rows else 0.0
         out["real_time_factor"] = simulated / wall_time_s if wall_time_s > 0 else float("inf")
@@ -142,7 +161,7 @@ class MetricsObserver:
 def compute_metrics(results, spec: dict, mode: str = "", waypoints=None, steps=None) -> dict:
     """The metrics of a run held in memory (:class:`~orchestrator.recording.Results`)."""
     obs = MetricsObserver(spec, results.step_size_s, mode, waypoints, steps)
-    obs.start(results.names, len(results.time) - 1)
+    obs.start(results.names, len(results.time) - 1, results.fmu_steps_s)
     if len(results.time):
         obs.chunk(np.arange(len(results.time)), results.time, results.data)
     return obs.result(results.wall_time_s)

@@ -39,7 +39,8 @@ class PlotData:
         self.spec, self.step_size, self.max_buckets = spec, float(step_size), int(max_buckets)
         self.steps = dict(steps or {})
 
-    def start(self, names, steps):
+    def start(self, names, steps, fmu_steps=None):
+        self.steps = {**(fmu_steps or {}), **self.steps}
         self.names = list(names) + ["error[1]", "error[2]", "error[3]"]
         self._ref = signal_columns(names, self.spec["reference"])
         self._meas = signal_columns(names, self.spec["measured"])

@@ -8,9 +8,10 @@ Python). The command line streams to disk with :class:`CsvWriter` and computes i
 metrics and plot data from the same chunks, so memory stays flat however long the
 run (docs/reliability.md).
 
-An observer has ``start(names, steps)``, ``chunk(k, t, rows)`` (step indices,
-times in s, rows) and ``finish(complete)``; the recorder flushes what it holds
-before ``finish``, also when the run fails or is interrupted.
+An observer has ``start(names, steps, fmu_steps)`` (column names, the number of master
+steps, each FMU instance's own communication step in s), ``chunk(k, t, rows)`` (step
+indices, times in s, rows) and ``finish(complete)``; the recorder flushes what it
+holds before ``finish``, also when the run fails or is interrupted.
 """
 from __future__ import annotations
 
@@ -47,10 +48,11 @@ class Recorder:
         self.last_time = None
         self.finished = False
 
-    def start(self, names: list, steps: int) -> None:
-        """``steps``: the number of steps the run will take (rows = steps + 1)."""
+    def start(self, names: list, steps: int, fmu_steps: dict) -> None:
+        """``steps``: the number of master steps the run will take (rows = steps + 1);
+        ``fmu_steps``: {instance: its communication step, s}."""
         for obs in self.observers:
-            obs.start(list(names), steps)
+            obs.start(list(names), steps, dict(fmu_steps))
 
     def add(self, k: int, t: float, row) -> None:
         self._k.append(k)
@@ -92,6 +94,7 @@ class Results:
     step_size_s: float = 0.0
     rows_seen: int = 0                             #: rows the master produced (recorded or not)
     last_time_s: float = float("nan")              #: time of the last row produced, s
+    fmu_steps_s: dict = field(default_factory=dict)   #: each instance's communication step, s
 
     def column(self, name: str) -> np.ndarray:
         try:
@@ -110,7 +113,7 @@ class MemoryObserver:
     def __init__(self):
         self.names, self._t, self._rows = [], [], []
 
-    def start(self, names, steps):
+    def start(self, names, steps, fmu_steps):
         self.names = names
 
     def chunk(self, k, t, rows):
@@ -141,7 +144,7 @@ class CsvWriter:
     _last: tuple = field(default=None, repr=False)
     rows_written: int = 0
 
-    def start(self, names, steps):
+    def start(self, names, steps, fmu_steps):
         self._file = Path(self.path).open("w", newline="\n")
         self._file.write(",".join(["time"] + list(names)) + "\n")
 

@@ -16,18 +16,11 @@ from pathlib import Path
 from components.stepping import whole_steps
 from fmus import BUILT_IN as BUILTIN_FMUS
 
+from .contracts import CONTRACTS
+from .errors import ScenarioError
+from .ports import parse_ports
+
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
-
-#: the plant contract: variable -> causality (README, "The FMU interface")
-PLANT_CONTRACT = {**{f"tau[{i}]": "input" for i in (1, 2, 3)},
-                  **{f"{n}[{i}]": "output" for n in ("theta", "omega") for i in (1, 2, 3)},
-                  **{n: "output" for n in ("x", "y", "z")},
-                  **{f"{n}[{i}]": "parameter" for n in ("theta0", "omega0") for i in (1, 2, 3)}}
-CONTRACTS = {"plant": PLANT_CONTRACT}
-
-
-class ScenarioError(ValueError):
-    """A scenario file is invalid; the message names the key and the value."""
 
 
 @dataclass(frozen=True)
@@ -35,8 +28,14 @@ class FmuSpec:
     name: str                    #: instance name
     fmu: str                     #: built-in name or path to an .fmu
     parameters: dict = field(default_factory=dict)
-    step_size_parameter: str = ""
+    step_size_parameter: str = ""   #: a parameter that receives the FMU's own step (s)
     contract: str = ""
+    step_size: float = None      #: its own communication step, s (None: its fixed step, else the master's)
+    ports: dict = field(default_factory=dict)   #: contract variable -> ports.PortSpec
+
+    def step(self, master_step: float) -> float:
+        """Its communication step (s) as the scenario gives it (an FMU's declared fixed step aside)."""
+        return self.step_size if self.step_size is not None else master_step
 
 
 @dataclass(frozen=True)
@@ -94,9 +93,9 @@ def _check_whole(start, stop, step, source):
                             f"steps of step_size = {step!r} s")
 
 
-def _positive(key, value, source):
+def _positive(key, value, source, table="[master]"):
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ScenarioError(f"{source}: [master].{key} = {value!r} must be a number > 0")
+        raise ScenarioError(f"{source}: {table}.{key} = {value!r} must be a number > 0")
     return float(value)
 
 
@@ -141,7 +140,8 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
         raise ScenarioError(f"{source}: [fmus] must list at least one FMU instance")
     specs = []
     for name, table in fmus_raw.items():
-        _check_keys(f"[fmus.{name}]", table, ("fmu", "parameters", "step_size_parameter", "contract"), source)
+        _check_keys(f"[fmus.{name}]", table, ("fmu", "parameters", "step_size_parameter", "contract", "step_size",
+                                              "ports"), source)
         fmu = table.get("fmu")
         if not isinstance(fmu, str) or not fmu:
             raise ScenarioError(f"{source}: [fmus.{name}].fmu = {fmu!r} must be a built-in name or an .fmu path")
@@ -166,7 +166,12 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
         ssp = table.get("step_size_parameter", "")
         if not isinstance(ssp, str):
             raise ScenarioError(f"{source}: [fmus.{name}].step_size_parameter = {ssp!r} must be a string")
-        specs.append(FmuSpec(name, fmu, dict(params), ssp, contract))
+        own_step = table.get("step_size")
+        if own_step is not None:
+            own_step = _positive("step_size", own_step, source, f"[fmus.{name}]")
+        ports = parse_ports(table.get("ports", {}), contract, f"{source}: [fmus.{name}.ports]") \
+            if "ports" in table else {}
+        specs.append(FmuSpec(name, fmu, dict(params), ssp, contract, own_step, ports))
     connections = _pairs(data.get("connections", []), "connections", source)
     initial = _pairs(data.get("initial", []), "initial", source)
     names = {s.name for s in specs}

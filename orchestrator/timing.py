@@ -44,8 +44,8 @@ class TimedFmu:
                 seconds[name] += clock() - c0
         return call
 
-    def real_reader(self, refs):
-        return self._timed(self._fmu.real_reader(refs))
+    def real_reader(self, names):
+        return self._timed(self._fmu.real_reader(names))
 
-    def real_writer(self, refs):
-        return self._timed(self._fmu.real_writer(refs))
+    def real_writer(self, names):
+        return self._timed(self._fmu.real_writer(names))

@@ -34,9 +34,11 @@ def test_fmu(tmp_path_factory):
 
     built = {}
 
-    def build(script):
+    def build(script, **options):
+        """``options``: pythonfmu's capability flags (canHandleVariableCommunicationStepSize=False, ...)."""
         script = Path(__file__).resolve().parent / script
-        if script not in built:
-            built[script] = Path(FmuBuilder.build_FMU(script, dest=tmp_path_factory.mktemp("test_fmus")))
-        return built[script]
+        key = (script, tuple(sorted(options.items())))
+        if key not in built:
+            built[key] = Path(FmuBuilder.build_FMU(script, dest=tmp_path_factory.mktemp("test_fmus"), **options))
+        return built[key]
     return build

@@ -9,9 +9,10 @@ declared in <UnitDefinitions> with their factor to SI, and its own names:
   ``Joint_1.phi_dot ..`` (deg/s), ``tcp_x``, ``tcp_y``, ``tcp_z`` (mm, platform
   centre in the base frame), ``closure_error`` (mm, largest closure-constraint
   violation) and ``mechanical_energy`` (J); no direct feedthrough;
-- parameters ``Joint_1.phi_start .. Joint_3.phi_start`` (deg, the robot starts at
-  rest there, chains assembled) and ``payload_mass`` (kg); the geometry and the
-  other masses are the paper's Table 1, built in.
+- parameters ``Joint_1.phi_start .. Joint_3.phi_start`` (deg) and
+  ``Joint_1.phi_dot_start ..`` (deg/s, default 0: at rest), the initial state, chains
+  assembled, and ``payload_mass`` (kg); the geometry and the other masses are the
+  paper's Table 1, built in.
 
 The internal step is fixed (0.1 ms, RK4) and so is the communication step: 1 ms
 (DefaultExperiment stepSize; canHandleVariableCommunicationStepSize=false); any
@@ -69,6 +70,7 @@ class DeltaMultibody(Fmi2Slave):
         self._units = {}                      # variable name -> declared type
         start = inverse_kinematics(RobotParameters(), [0.0, 0.0, -0.45])
         self.phi_start = [float(v) / _DEG for v in start]
+        self.phi_dot_start = [0.0, 0.0, 0.0]
         self.payload_mass = 0.0
         self.motor_torque = [0.0, 0.0, 0.0]
         self.phi = list(self.phi_start)
@@ -78,7 +80,10 @@ class DeltaMultibody(Fmi2Slave):
         self.mechanical_energy = 0.0
         for i in range(3):
             self._parameter(f"Joint_{i + 1}.phi_start", self.phi_start, i, "JointAngle",
-                            f"initial angle of joint {i + 1} (the robot starts at rest)")
+                            f"initial angle of joint {i + 1}")
+        for i in range(3):
+            self._parameter(f"Joint_{i + 1}.phi_dot_start", self.phi_dot_start, i, "JointAngularVelocity",
+                            f"initial angular velocity of joint {i + 1}")
         self._register(Real("payload_mass", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                             description="payload carried by the platform",
                             getter=lambda: self.payload_mass, setter=self._set_payload), "Mass")
@@ -157,12 +162,13 @@ class DeltaMultibody(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             bad = [f"{n} = {v!r}" for n, v in [(f"Joint_{i + 1}.phi_start", x) for i, x in enumerate(self.phi_start)]
+                   + [(f"Joint_{i + 1}.phi_dot_start", x) for i, x in enumerate(self.phi_dot_start)]
                    + [("payload_mass", self.payload_mass)] if not math.isfinite(v)]
             if bad:
                 raise ValueError(f"parameters must be finite: {', '.join(bad)}")
             params = RobotParameters(payload=float(self.payload_mass))
             self._model = DeltaMultibodyModel(params)
-            self._model.assemble([v * _DEG for v in self.phi_start])
+            self._model.assemble([v * _DEG for v in self.phi_start], [v * _DEG for v in self.phi_dot_start])
             self._read()
         except Exception as exc:
             fail(self, "could not initialise", exc, self._t0)

@@ -95,8 +95,10 @@ def test_fixed_step_plant_is_refused_at_another_step(tmp_path, fmu_paths):
 
     import xml.etree.ElementTree as ET
     plant = copy_fmu(fmu_paths["DeltaPlant"], tmp_path / "FixedStep.fmu", edit=fixed_step)
-    with pytest.raises(ScenarioError, match=r"stepSize = 0.001 s, but the master steps 0.0005 s"):
-        run(load_scenario().with_fmu("plant", str(plant)).with_times(stop_time=0.01), fmu_paths)
+    text = DEFAULT_SCENARIO.read_text().replace('fmu = "DeltaPlant"', f'fmu = "{plant}"\nstep_size = 5e-4')
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(ScenarioError, match=r"declares stepSize = 0.001 s, but \[fmus.plant\].step_size is 0.0005 s"):
+        run(load_scenario(tmp_path / "s.toml").with_times(stop_time=0.01), fmu_paths)
 
 
 def test_once_per_process_fmu_is_not_instantiated_twice(tmp_path, fmu_paths):
