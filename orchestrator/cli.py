@@ -198,12 +198,25 @@ def _comparison_table(metrics, reduction) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _own_step(scenario, instance: str, fmu_dir) -> float:
+    """An instance's communication step (s): the scenario's, else the fixed step its FMU declares, else the master's."""
+    from .fmu import read_fmu_file
+    from .master import fixed_step
+
+    spec = scenario.fmu(instance)
+    if spec.step_size is not None:
+        return spec.step_size
+    path = _fmu_paths(fmu_dir, scenario)[spec.fmu] if spec.fmu in scenario.built_in else spec.fmu
+    fixed = fixed_step(read_fmu_file(path)[0])
+    return scenario.step_size if fixed is None else fixed
+
+
 def cmd_analyze(args):
     import warnings
 
     import numpy as np
 
-    from components.analysis import analyse_pid
+    from components.analysis import analyse_pid, coupled_pole_radius
     from components.kinematics import inverse_kinematics
     from components.parameters import ParameterError
     from components.pid import PIDGains
@@ -213,22 +226,25 @@ def cmd_analyze(args):
 
     scenario = load_scenario(args.scenario)
     c = scenario.fmu("controller").parameters
+    h_pid, h_plant = _own_step(scenario, "controller", args.fmu_dir), _own_step(scenario, "plant", args.fmu_dir)
     try:
         settings = PlannerSettings.from_parameters(scenario.fmu("planner").parameters)
         default = PIDGains()
         gains = PIDGains(*(tuple(c.get(f"{name}[{i}]", d) for i, d in zip((1, 2, 3), getattr(default, name)))
-                           for name in ("Kp", "Ki", "Kd")), sample_time=scenario.step_size)
+                           for name in ("Kp", "Ki", "Kd")), sample_time=h_pid)
     except ParameterError as exc:
         raise ScenarioError(f"{scenario.source}: {exc}") from None
     robot = settings.robot
     theta0 = inverse_kinematics(robot, settings.waypoint_array()[0])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        loops = analyse_pid(robot, gains, theta0)
+        loops = analyse_pid(robot, gains, theta0, h_plant)
+        radius = coupled_pole_radius(robot, gains, theta0, h_plant)
+        radius_delayed = coupled_pole_radius(robot, gains, theta0, h_plant, delayed=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(f"PID loop analysis at the start pose theta0 = {[round(float(v), 5) for v in theta0]} rad, "
-          f"h = {gains.sample_time * 1e3:g} ms")
+          f"PID every {h_pid * 1e3:g} ms, plant every {h_plant * 1e3:g} ms")
     rows = []
     for lp in loops:
         print(f"joint {lp.joint}: J = {lp.inertia:.5f} kg*m^2, k = {lp.stiffness:.4f} N*m/rad | continuous: "
@@ -247,8 +263,13 @@ def cmd_analyze(args):
                      "sampled_phase_margin_deg": lp.sampled_phase_margin_deg,
                      "delayed_gain_margin": lp.delayed_gain_margin,
                      "delayed_phase_margin_deg": lp.delayed_phase_margin_deg})
-    write_file(out / "analysis.json", json.dumps(rows, indent=2) + "\n")
-    bode_plot(loops, gains, out / "bode.png")
+    verdict = lambda r: "stable" if r < 1.0 else "UNSTABLE: the run will diverge"  # noqa: E731
+    print(f"coupled 3x3 sampled loop: largest |closed-loop pole| {radius:.5f} ({verdict(radius)}); with one sample "
+          f"of delay {radius_delayed:.5f} ({verdict(radius_delayed)})")
+    doc = {"pid_step_s": h_pid, "plant_step_s": h_plant, "joints": rows, "coupled_pole_radius": radius,
+           "coupled_pole_radius_delayed": radius_delayed}
+    write_file(out / "analysis.json", json.dumps(doc, indent=2) + "\n")
+    bode_plot(loops, gains, out / "bode.png", h_plant)
     print(f"written to {out}/ (analysis.json, bode.png)")
 
 
@@ -275,6 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
     a = sub.add_parser("analyze", help="python-control analysis of the scenario's PID at its start pose")
     a.add_argument("scenario", nargs="?")
     a.add_argument("--out", default="out/analyze")
+    a.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
     a.set_defaults(func=cmd_analyze)
     return ap
 

@@ -77,10 +77,11 @@ def _pairs(fmus: dict, pairs) -> list:
     return out
 
 
-def _fixed_step(fmu):
-    """The step (s) an FMU that cannot handle a variable communication step declares, or None."""
-    experiment = fmu.md.defaultExperiment
-    if fmu.capability("canHandleVariableCommunicationStepSize") or experiment is None or experiment.stepSize is None:
+def fixed_step(md):
+    """The step (s) that an FMU which cannot handle a variable communication step declares (its
+    DefaultExperiment stepSize), from its model description; None when it can or declares none."""
+    experiment, cs = md.defaultExperiment, md.coSimulation
+    if cs is None or cs.canHandleVariableCommunicationStepSize or experiment is None or experiment.stepSize is None:
         return None
     return float(experiment.stepSize)
 
@@ -91,7 +92,7 @@ def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
     h, span, steps, seen = scenario.step_size, scenario.stop_time - scenario.start_time, {}, {}
     for spec in scenario.fmus:
         fmu = fmus[spec.name]
-        fixed = _fixed_step(fmu)
+        fixed = fixed_step(fmu.md)
         step = spec.step_size if spec.step_size is not None else (fixed if fixed is not None else h)
         where = f"FMU '{spec.name}' ({fmu.path.name})"
         if fixed is not None and not same_step(fixed, step):

@@ -159,21 +159,20 @@ def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
     return files
 
 
-def bode_plot(loops, gains, out_path):
+def bode_plot(loops, gains, out_path, plant_step=None):
     """Bode plot of the joint loops L = C P: continuous (solid) and sampled with hold (dashed)."""
     import control as ct
 
+    from components.analysis import pid_transfer_functions
+
     plt = _plt()
     fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    h = gains.sample_time
+    h = max(gains.sample_time, plant_step or gains.sample_time)
     w = np.logspace(-1, np.log10(0.8 * np.pi / h), 600)   # up to 80 % of the Nyquist frequency
-    z = ct.tf([1.0, 0.0], [1.0], h)
     for loop in loops:
         j = loop.joint - 1
         plant = ct.tf([1.0], [loop.inertia, 0.0, loop.stiffness])
-        s = ct.tf("s")
-        c_s = gains.Kp[j] + gains.Ki[j] / s + gains.Kd[j] * s
-        c_z = gains.Kp[j] + gains.Ki[j] * h * z / (z - 1) + gains.Kd[j] * (z - 1) / (h * z)
+        c_s, c_z = pid_transfer_functions(gains.Kp[j], gains.Ki[j], gains.Kd[j], gains.sample_time, plant_step)
         color = f"C{j}"
         for resp, style, label in (((c_s * plant)(1j * w), "-", f"joint {loop.joint}"),
                                    ((c_z * ct.sample_system(plant, h, method="zoh"))(np.exp(1j * w * h)), "--",

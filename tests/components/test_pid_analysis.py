@@ -86,3 +86,48 @@ def test_linearisation_is_the_holding_torque_slope_and_paper_margins_positive():
         assert np.all(np.abs(loop.sampled_poles) < 1)
         assert 1.0 < loop.sampled_gain_margin < math.inf
         assert 0.0 < loop.sampled_phase_margin_deg < loop.phase_margin_deg < 180.0
+
+
+def test_multirate_pid_is_the_discrete_pid_with_errors_held_over_the_plant_step():
+    """C_eff(z) at h_p = 2 h_c against components.pid run at h_c on an error that changes every 2 samples:
+    the torque the plant takes (at its step starts) is C_eff's response, sample for sample."""
+    import control as ct
+
+    from components.analysis import pid_transfer_functions
+    from components.pid import PIDGains, PIDState, pid_step
+
+    h_c, r = 5e-4, 2
+    gains = PIDGains(sample_time=h_c)
+    rng = np.random.default_rng(4)
+    e = rng.normal(0, 1e-3, 60)                       # one error per plant step, held r samples
+    state, applied = PIDState(), []
+    for j, ej in enumerate(e):
+        for i in range(r):
+            tau, state = pid_step(gains, state, (ej, 0.0, 0.0))
+            if i == 0:
+                applied.append(tau[0])
+    _, c_eff = pid_transfer_functions(gains.Kp[0], gains.Ki[0], gains.Kd[0], h_c, r * h_c)
+    assert c_eff.dt == pytest.approx(r * h_c)
+    response = ct.forced_response(c_eff, T=np.arange(len(e)) * r * h_c, U=e).outputs
+    # from the second sample on: the discrete PID starts with D_0 = 0, a transfer function with e_(-1) = 0
+    np.testing.assert_allclose(response[1:], applied[1:], rtol=1e-9, atol=1e-12)
+
+
+def test_coupled_loop_is_unstable_exactly_when_the_pid_runs_faster_than_its_plant():
+    """The coupled 3x3 loop: stable at 0.5 ms and at 1 ms, unstable with the PID at 0.5 ms on a plant held
+    for 1 ms (the co-simulation diverges within 0.75 s: tests/orchestrator/test_multirate.py)."""
+    import warnings
+
+    from components.analysis import analyse_pid, coupled_pole_radius
+    from components.pid import PIDGains
+    from components.planner import PlannerSettings
+
+    settings = PlannerSettings()
+    theta0 = settings.plan()(0.0).theta
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert coupled_pole_radius(settings.robot, PIDGains(), theta0) < 1.0
+        assert coupled_pole_radius(settings.robot, PIDGains(sample_time=1e-3), theta0) < 1.0
+        assert coupled_pole_radius(settings.robot, PIDGains(), theta0, plant_step=1e-3) > 1.01
+        # each joint alone still has gain margin: it is the coupling through M that tips it over
+        assert all(lp.sampled_gain_margin > 1.0 for lp in analyse_pid(settings.robot, PIDGains(), theta0, 1e-3))
