@@ -146,8 +146,9 @@ def test_bad_scenarios_stop_before_the_run(tmp_path, fmu_dir, capsys, edit, matc
 
 def test_analyze_prints_margins_and_writes_bode(tmp_path, capsys):
     assert main(["analyze", "--out", str(tmp_path)]) == 0
-    rows = json.loads((tmp_path / "analysis.json").read_text())
-    assert all(1 < r["sampled_gain_margin"] < float("inf") and r["sampled_phase_margin_deg"] > 0 for r in rows)
+    doc = json.loads((tmp_path / "analysis.json").read_text())
+    assert all(1 < r["sampled_gain_margin"] < float("inf") and r["sampled_phase_margin_deg"] > 0 for r in doc["joints"])
+    assert doc["pid_step_s"] == doc["plant_step_s"] == 5e-4 and doc["coupled_pole_radius"] < 1.0
     assert (tmp_path / "bode.png").exists() and "phase margin" in capsys.readouterr().out
 
 
