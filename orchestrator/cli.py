@@ -70,7 +70,9 @@ def _prepare(args, mode=None):
         plant = Path(args.plant)
         if not plant.is_file():
             raise ScenarioError(f"--plant {args.plant}: no such FMU file")
-        scenario = scenario.with_fmu("plant", str(plant.resolve()))
+        scenario = scenario.with_fmu("plant", str(plant.resolve()), args.plant_interface)
+    elif getattr(args, "plant_interface", None):
+        scenario = scenario.with_fmu("plant", scenario.fmu("plant").fmu, args.plant_interface)
     if mode:
         scenario = scenario.with_parameters("planner", mode=mode)
     if getattr(args, "stop_time", None) is not None:
@@ -200,14 +202,13 @@ def _comparison_table(metrics, reduction) -> str:
 
 def _own_step(scenario, instance: str, fmu_dir) -> float:
     """An instance's communication step (s): the scenario's, else the fixed step its FMU declares, else the master's."""
-    from .fmu import read_fmu_file
-    from .master import fixed_step
+    from .fmu import declared_fixed_step, read_fmu_file
 
     spec = scenario.fmu(instance)
     if spec.step_size is not None:
         return spec.step_size
     path = _fmu_paths(fmu_dir, scenario)[spec.fmu] if spec.fmu in scenario.built_in else spec.fmu
-    fixed = fixed_step(read_fmu_file(path)[0])
+    fixed = declared_fixed_step(read_fmu_file(path, spec.interface)[0], spec.interface)
     return scenario.step_size if fixed is None else fixed
 
 
@@ -286,6 +287,9 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "run":
             p.add_argument("--mode", choices=("cartesian", "combined"), help="planner mode (overrides the scenario)")
         p.add_argument("--plant", help="a plant FMU that meets the plant contract, in place of ours")
+        p.add_argument("--plant-interface", choices=("co_simulation", "model_exchange"),
+                       help="the plant FMU's interface to use (default: co-simulation if it has it); the "
+                            "master integrates a model-exchange FMU with CVode")
         p.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")
         p.add_argument("--stop-time", type=float, help="simulated time in s (overrides the scenario)")
         p.add_argument("--output-interval", type=float, metavar="S",

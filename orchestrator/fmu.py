@@ -15,7 +15,7 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path
 
-from fmpy import calloc, extract, free, platform, read_model_description, sharedLibraryExtension
+from fmpy import calloc, extract, free, platform, platform_tuple, read_model_description, sharedLibraryExtension
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
@@ -47,11 +47,15 @@ class FmuError(RuntimeError):
         self.instance, self.call, self.time, self.log = instance, call, time, list(log)
 
 
-def read_fmu_file(path, interface: str = "coSimulation"):
+INTERFACES = {"co_simulation": "coSimulation", "model_exchange": "modelExchange"}
+"""A scenario's ``interface`` -> the modelDescription element it needs."""
+
+
+def read_fmu_file(path, interface: str = ""):
     """(model description, archive member names) of the FMU at ``path``, checked for use on this platform.
 
-    ``interface`` is the modelDescription element the caller needs ("coSimulation" or
-    "modelExchange"). Raises :class:`FmuFileError` naming the file and the reason.
+    ``interface``: "co_simulation", "model_exchange" or "" (co-simulation if the FMU has it,
+    else model exchange). Raises :class:`FmuFileError` naming the file and the reason.
     """
     path = Path(path)
     if not path.is_file():
@@ -67,10 +71,14 @@ def read_fmu_file(path, interface: str = "coSimulation"):
     except Exception as exc:   # lxml, fmpy's own checks: the message says what is wrong
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise FmuFileError(path, f"invalid modelDescription.xml: {reason}") from None
-    kind = getattr(md, interface, None)
+    element = INTERFACES.get(interface) or ("coSimulation" if md.coSimulation is not None else "modelExchange")
+    kind = getattr(md, element, None)
     if kind is None:
-        raise FmuFileError(path, f"the FMU does not support {interface} (FMI {md.fmiVersion})")
-    binary = f"binaries/{platform}/{kind.modelIdentifier}{sharedLibraryExtension}"
+        offers = [k for k, e in INTERFACES.items() if getattr(md, e, None) is not None]
+        raise FmuFileError(path, f"the FMU (FMI {md.fmiVersion}) has no {element} interface; it offers "
+                                 f"{', '.join(offers) or 'none'}")
+    folder = platform_tuple if md.fmiVersion.startswith("3") else platform
+    binary = f"binaries/{folder}/{kind.modelIdentifier}{sharedLibraryExtension}"
     if binary not in names:
         found = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
         raise FmuFileError(path, f"no binary for this platform ({binary} is missing; the FMU has binaries for "
@@ -92,13 +100,43 @@ def _extraction(path: Path, policy) -> tuple:
     return _SHARED[key], False
 
 
-class Fmu:
-    """A loaded FMU instance; use as a context manager so it is always terminated and freed."""
+def declared_fixed_step(md, interface: str = "co_simulation"):
+    """The step (s) that a co-simulation FMU which cannot handle a variable communication step declares
+    (its DefaultExperiment stepSize); None when it can, declares none, or is integrated by the master."""
+    experiment, cs = md.defaultExperiment, md.coSimulation
+    if interface == "model_exchange" or cs is None or cs.canHandleVariableCommunicationStepSize \
+            or experiment is None or experiment.stepSize is None:
+        return None
+    return float(experiment.stepSize)
 
-    def __init__(self, path, instance_name: str, logging_on: bool = True):
+
+def open_fmu(path, instance_name: str, interface: str = "", logging_on: bool = True):
+    """The right wrapper for the FMU at ``path``: FMI 2.0 co-simulation (:class:`Fmu`), FMI 2.0 model
+    exchange integrated by the master (:class:`orchestrator.fmu_me.ModelExchangeFmu`) or FMI 3.0
+    co-simulation (:class:`orchestrator.fmu3.Fmu3`). ``interface`` as in :func:`read_fmu_file`."""
+    if interface and interface not in INTERFACES:
+        raise ValueError(f"interface = {interface!r} must be one of {list(INTERFACES)}")
+    md, members = read_fmu_file(path, interface)
+    if md.fmiVersion.startswith("3"):
+        if interface == "model_exchange":
+            raise FmuFileError(path, "FMI 3.0 model exchange is not supported; use its co-simulation interface")
+        from .fmu3 import Fmu3
+        return Fmu3(path, instance_name, logging_on, (md, members))
+    if interface == "model_exchange" or (not interface and md.coSimulation is None):
+        from .fmu_me import ModelExchangeFmu
+        return ModelExchangeFmu(path, instance_name, logging_on, (md, members))
+    return Fmu(path, instance_name, logging_on, (md, members))
+
+
+class Fmu:
+    """A loaded FMI 2.0 co-simulation instance; use as a context manager so it is always terminated and freed."""
+
+    interface = "co_simulation"
+
+    def __init__(self, path, instance_name: str, logging_on: bool = True, description=None):
         self.path = Path(path)
         self.name = instance_name
-        self.md, members = read_fmu_file(self.path)
+        self.md, members = description or read_fmu_file(self.path, self.interface)
         self.policy = policy_for(self.md, members)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.log = []
@@ -136,14 +174,17 @@ class Fmu:
         except Exception as exc:
             raise FmuError(self.name, call, self.time, repr(exc), self.log) from None
 
+    def _library(self):
+        """The fmpy object for this FMU's library (loaded here)."""
+        return FMU2Slave(guid=self.md.guid, unzipDirectory=self._folder,
+                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+
     def _load(self):
         if self.policy.hard_exit:
             needs_hard_exit(f"{self.path.name} ({self.policy.name})")
         self._folder, self._owned = _extraction(self.path, self.policy)
-        cs = self.md.coSimulation
         try:
-            self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._folder,
-                                    modelIdentifier=cs.modelIdentifier, instanceName=self.name)
+            self._slave = self._library()
         except Exception as exc:
             said = " ".join(str(exc).split())
             if said.startswith("Failed to load shared library") and ". " in said:
@@ -182,13 +223,17 @@ class Fmu:
                         self.closed_as = "terminated and freed"
                 except FMICallException:
                     pass  # a failed instance may refuse to terminate; it is still freed
-                self._slave.fmi2FreeInstance(self._slave.component)
+                self._free_instance()
             if self._slave is not None and self._owned and not self._fatal:
                 self._slave.freeLibrary()
         finally:
             if self._owned and self._folder is not None:
                 remove_folder(self._folder)
             self._slave, self._instantiated, self._initialised, self._folder = None, False, False, None
+
+    def _free_instance(self):
+        """fmi2FreeInstance, without unloading the library (close() does that where the policy allows)."""
+        self._slave.fmi2FreeInstance(self._slave.component)
 
     # --- variables -------------------------------------------------------------------
     def variable(self, name: str):
@@ -271,3 +316,7 @@ class Fmu:
 
     def capability(self, flag: str) -> bool:
         return bool(getattr(self.md.coSimulation, flag, False))
+
+    def fixed_step(self):
+        """The step (s) this FMU declares when it cannot handle a variable communication step, else None."""
+        return declared_fixed_step(self.md, self.interface)

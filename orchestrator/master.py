@@ -31,7 +31,7 @@ import numpy as np
 from components.stepping import same_step, whole_steps
 
 from .contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
-from .fmu import Fmu, FmuError, FmuFileError
+from .fmu import FmuError, FmuFileError, open_fmu
 from .ports import resolve
 from .process import InterruptHolder
 from .recording import MemoryObserver, Recorder, Results
@@ -77,22 +77,13 @@ def _pairs(fmus: dict, pairs) -> list:
     return out
 
 
-def fixed_step(md):
-    """The step (s) that an FMU which cannot handle a variable communication step declares (its
-    DefaultExperiment stepSize), from its model description; None when it can or declares none."""
-    experiment, cs = md.defaultExperiment, md.coSimulation
-    if cs is None or cs.canHandleVariableCommunicationStepSize or experiment is None or experiment.stepSize is None:
-        return None
-    return float(experiment.stepSize)
-
-
 def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
     """Each instance's communication step (s), checked: a whole multiple of the master step that divides the
     run, and a fixed-step FMU's own step. Refuses a second instance of a once-per-process FMU."""
     h, span, steps, seen = scenario.step_size, scenario.stop_time - scenario.start_time, {}, {}
     for spec in scenario.fmus:
         fmu = fmus[spec.name]
-        fixed = fixed_step(fmu.md)
+        fixed = fmu.fixed_step()
         step = spec.step_size if spec.step_size is not None else (fixed if fixed is not None else h)
         where = f"FMU '{spec.name}' ({fmu.path.name})"
         if fixed is not None and not same_step(fixed, step):
@@ -159,11 +150,16 @@ def _wire(scenario: Scenario, fmus: dict, steps: dict):
     members = []
     for i in order:
         mine = [(y, offsets[ia] + outputs[ia].index(x)) for ia, x, ib, y in links if ib == i]
-        # missing dependencies mean "depends on every input"
-        feedthrough = bool(mine) and any(u.dependencies is None or u.dependencies for u in fmus[i].md.outputs)
+        feedthrough = bool(mine) and _feedthrough(fmus[i].md)
         members.append(_Member(fmus[i], [y for y, _ in mine], [p for _, p in mine], outputs[i], offsets[i],
                                feedthrough, steps[i], whole_steps(steps[i], scenario.step_size)))
     return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
+
+
+def _feedthrough(md) -> bool:
+    """An output depends directly on an input (ModelStructure; no dependencies listed means every one).
+    Dependencies on states or parameters are not feedthrough: Model Exchange outputs list their states."""
+    return any(u.dependencies is None or any(d.causality == "input" for d in u.dependencies) for u in md.outputs)
 
 
 def _initialise(scenario: Scenario, fmus: dict, members, initial, steps: dict) -> None:
@@ -254,7 +250,9 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
         stack.callback(holder.release)   # runs last, once every FMU is closed
         holder.watch()
         for spec in scenario.fmus:
-            fmu = stack.enter_context(Fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name))
+            fmu = stack.enter_context(open_fmu(fmu_paths.get(spec.fmu, spec.fmu), spec.name, spec.interface))
+            if spec.tolerance is not None:
+                fmu.tolerance = spec.tolerance
             if instrument is not None:
                 fmu = instrument(fmu)
             if spec.contract:

@@ -32,6 +32,8 @@ class FmuSpec:
     contract: str = ""
     step_size: float = None      #: its own communication step, s (None: its fixed step, else the master's)
     ports: dict = field(default_factory=dict)   #: contract variable -> ports.PortSpec
+    interface: str = ""          #: "co_simulation", "model_exchange" or "" (co-simulation if it has it)
+    tolerance: float = None      #: relative tolerance of a model-exchange FMU's integration (None: 1e-8)
 
     def step(self, master_step: float) -> float:
         """Its communication step (s) as the scenario gives it (an FMU's declared fixed step aside)."""
@@ -70,9 +72,10 @@ class Scenario:
         spec = self.fmu(instance)
         return self._with_spec(replace(spec, parameters={**spec.parameters, **values}))
 
-    def with_fmu(self, instance: str, fmu: str) -> "Scenario":
-        """A copy with the FMU file of one instance replaced (e.g. ``--plant``)."""
-        return self._with_spec(replace(self.fmu(instance), fmu=fmu))
+    def with_fmu(self, instance: str, fmu: str, interface: str = None) -> "Scenario":
+        """A copy with the FMU file (and interface) of one instance replaced (e.g. ``--plant``)."""
+        spec = self.fmu(instance)
+        return self._with_spec(replace(spec, fmu=fmu, interface=spec.interface if interface is None else interface))
 
     def _with_spec(self, new: FmuSpec) -> "Scenario":
         return replace(self, fmus=tuple(new if s.name == new.name else s for s in self.fmus))
@@ -141,7 +144,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     specs = []
     for name, table in fmus_raw.items():
         _check_keys(f"[fmus.{name}]", table, ("fmu", "parameters", "step_size_parameter", "contract", "step_size",
-                                              "ports"), source)
+                                              "ports", "interface", "tolerance"), source)
         fmu = table.get("fmu")
         if not isinstance(fmu, str) or not fmu:
             raise ScenarioError(f"{source}: [fmus.{name}].fmu = {fmu!r} must be a built-in name or an .fmu path")
@@ -171,7 +174,14 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
             own_step = _positive("step_size", own_step, source, f"[fmus.{name}]")
         ports = parse_ports(table.get("ports", {}), contract, f"{source}: [fmus.{name}.ports]") \
             if "ports" in table else {}
-        specs.append(FmuSpec(name, fmu, dict(params), ssp, contract, own_step, ports))
+        interface = table.get("interface", "")
+        if interface not in ("", "co_simulation", "model_exchange"):
+            raise ScenarioError(f"{source}: [fmus.{name}].interface = {interface!r} must be 'co_simulation' or "
+                                f"'model_exchange'")
+        tolerance = table.get("tolerance")
+        if tolerance is not None:
+            tolerance = _positive("tolerance", tolerance, source, f"[fmus.{name}]")
+        specs.append(FmuSpec(name, fmu, dict(params), ssp, contract, own_step, ports, interface, tolerance))
     connections = _pairs(data.get("connections", []), "connections", source)
     initial = _pairs(data.get("initial", []), "initial", source)
     names = {s.name for s in specs}
