@@ -8,7 +8,7 @@ benchmark that measures the cost of FMI.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,9 +21,11 @@ from .plant import ScalarModel
 FEEDFORWARD = ("none", "hold", "gravity", "inverse_dynamics")
 
 
-@dataclass(frozen=True)
-class ReferenceSample:
-    """Joint references (rad, rad/s, rad/s^2), Cartesian reference (m) and feedforward (N*m)."""
+class ReferenceSample(NamedTuple):
+    """Joint references (rad, rad/s, rad/s^2), Cartesian reference (m) and feedforward (N*m).
+
+    A named tuple, not a frozen dataclass: the planner FMU makes one every step.
+    """
 
     theta: np.ndarray
     omega: np.ndarray
@@ -60,7 +62,7 @@ class Reference:
         params = self.params
         if self.mode == "combined":
             theta, omega, alpha, _ = self.joint.evaluate(t)
-            p = np.array(self._model.position(theta))
+            p = np.array(self._model.position(theta.tolist()))
         else:
             p, v, a = self.cartesian.evaluate(t)
             theta, omega, alpha = (np.array(q) for q in self._model.joint_motion(p, v, a))

@@ -104,7 +104,7 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     waypoints = settings.waypoint_array() if settings is not None else None
     metrics = MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints)
     plot_data = PlotData(scenario.metrics, scenario.step_size)
-    observers = [CsvWriter(out_dir / "results.csv", every), metrics, plot_data]
+    observers = [CsvWriter(out_dir / "results.csv", every, background=True), metrics, plot_data]
     try:
         results = run(scenario, paths, Progress(label), observers=observers)
     except CosimError as exc:

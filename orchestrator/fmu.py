@@ -27,6 +27,10 @@ _LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 _FATAL = 4
 
 
+def _raise_status(function: str, status: int):
+    raise FMICallException(function, status)
+
+
 class FmuFileError(ValueError):
     """An FMU file cannot be used; the message is one line naming the file and the reason."""
 
@@ -202,6 +206,7 @@ class Fmu:
             raise FmuFileError(self.path, "fmi2Instantiate failed (returned NULL)"
                                           + (f": {said}" if said else "")) from None
         self._instantiated = True
+        self._do_step = self._raw("fmi2DoStep")
         self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
         self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
 
@@ -275,35 +280,49 @@ class Fmu:
         """Every output variable, in modelDescription order."""
         return [v.name for v in self.md.modelVariables if v.causality == "output"]
 
-    def real_reader(self, names):
-        """A function returning the Reals ``names`` as a list, on arrays built once.
+    def _raw(self, function: str):
+        """fmpy's ctypes function itself (argument types set, no Python wrapper): for the calls the master
+        makes every step. Its status is checked by :meth:`_check`."""
+        return self._slave._functions[function]
 
-        fmpy's getReal builds its ctypes arrays on every call; in the master's loop
-        (20,000 steps a run) reusing them saves about 3.5 us a call.
-        """
+    def _check(self, call: str, status: int):
+        """Raise FmuError for a status worse than warning, as :meth:`_call` does for fmpy's wrappers."""
+        if status > 1:
+            self._call(call, _raise_status, call, status)
+
+    def real_reader(self, names):
+        """A function returning the Reals ``names`` as a list, on arrays built once, through the raw
+        ctypes call: fmpy's getReal builds its arrays and wraps the call in Python on every call, and
+        the master reads every FMU every step (20,000 steps a run)."""
         refs = self.refs(names)
         n, vr, buf = len(refs), (fmi2ValueReference * len(refs))(*refs), (fmi2Real * len(refs))()
-        fn, comp = self._slave.fmi2GetReal, self._slave.component
+        fn, comp, check = self._raw("fmi2GetReal"), self._slave.component, self._check
 
         def read():
-            self._call("fmi2GetReal", fn, comp, vr, n, buf)
+            status = fn(comp, vr, n, buf)
+            if status > 1:
+                check("fmi2GetReal", status)
             return buf[:]
         return read
 
     def real_writer(self, names):
-        """A function setting the Reals ``names`` from a sequence, on arrays built once."""
+        """A function setting the Reals ``names`` from a sequence, on arrays built once (raw ctypes call)."""
         refs = self.refs(names)
         n, vr, buf = len(refs), (fmi2ValueReference * len(refs))(*refs), (fmi2Real * len(refs))()
-        fn, comp = self._slave.fmi2SetReal, self._slave.component
+        fn, comp, check = self._raw("fmi2SetReal"), self._slave.component, self._check
 
         def write(values):
             buf[:] = values
-            self._call("fmi2SetReal", fn, comp, vr, n, buf)
+            status = fn(comp, vr, n, buf)
+            if status > 1:
+                check("fmi2SetReal", status)
         return write
 
     def do_step(self, t: float, h: float):
         self.time = t
-        self._call("fmi2DoStep", self._slave.doStep, t, h)
+        status = self._do_step(self._slave.component, t, h, 1)     # noSetFMUStatePriorToCurrentPoint
+        if status > 1:
+            self._check("fmi2DoStep", status)
 
     def get_state(self):
         return self._call("fmi2GetFMUstate", self._slave.getFMUstate)

@@ -72,21 +72,25 @@ class Fmu3(Fmu):
     def real_reader(self, names):
         refs = self.refs(names)
         n, vr, buf = len(refs), (fmi3ValueReference * len(refs))(*refs), (fmi3Float64 * len(refs))()
-        fn, comp = self._slave.fmi3GetFloat64, self._slave.component
+        fn, comp, check = self._raw("fmi3GetFloat64"), self._slave.component, self._check
 
         def read():
-            self._call("fmi3GetFloat64", fn, comp, vr, n, buf, n)
+            status = fn(comp, vr, n, buf, n)
+            if status > 1:
+                check("fmi3GetFloat64", status)
             return buf[:]
         return read
 
     def real_writer(self, names):
         refs = self.refs(names)
         n, vr, buf = len(refs), (fmi3ValueReference * len(refs))(*refs), (fmi3Float64 * len(refs))()
-        fn, comp = self._slave.fmi3SetFloat64, self._slave.component
+        fn, comp, check = self._raw("fmi3SetFloat64"), self._slave.component, self._check
 
         def write(values):
             buf[:] = values
-            self._call("fmi3SetFloat64", fn, comp, vr, n, buf, n)
+            status = fn(comp, vr, n, buf, n)
+            if status > 1:
+                check("fmi3SetFloat64", status)
         return write
 
     def do_step(self, t: float, h: float):

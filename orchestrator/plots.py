@@ -18,7 +18,10 @@ def _plt():
 
 
 def _save(fig, path):
-    fig.tight_layout()
+    # margins fixed in inches: tight_layout costs a third of each figure's rendering time
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(left=0.9 / width, right=1 - 0.2 / width, bottom=0.6 / height, top=1 - 0.4 / height,
+                        hspace=0.15)
     fig.savefig(path, dpi=110)
     _plt().close(fig)
     return Path(path)

@@ -15,6 +15,8 @@ holds before ``finish``, also when the run fails or is interrupted.
 """
 from __future__ import annotations
 
+import struct
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -130,28 +132,64 @@ class MemoryObserver:
         return np.concatenate(self._t), np.concatenate(self._rows)
 
 
-@dataclass
+def csv_lines(t, rows) -> str:
+    """Rows as CSV text: time, then the values, each float in its shortest round-trip repr."""
+    return "".join(",".join(map(repr, [ti] + row)) + "\n" for ti, row in zip(t.tolist(), rows.tolist()))
+
+
 class CsvWriter:
     """Streams rows to a CSV file: ``time`` then one column per signal, floats in shortest repr.
 
     Writes every ``every``-th step (the output interval over the master step) and,
     at the end or on a failure, the last row produced if it was not written yet.
+
+    Formatting floats as text costs about 11 us a row of 28 signals, a third of a step
+    of the whole co-simulation: with ``background`` (the command line's choice) a
+    second process (:func:`_write_from_pipe`) formats and writes, fed the raw float64
+    rows through a pipe, so the run goes on meanwhile on the other core. It ignores
+    Ctrl-C and writes everything it was sent, also when this process dies; the file is
+    the same byte for byte.
     """
 
-    path: Path
-    every: int = 1
-    _file: object = field(default=None, repr=False)
-    _last: tuple = field(default=None, repr=False)
-    rows_written: int = 0
+    def __init__(self, path, every: int = 1, background: bool = False):
+        self.path, self.every, self.background = Path(path), int(every), background
+        self._file = self._proc = None
+        self._last = None
+        self.rows_written = 0
 
     def start(self, names, steps, fmu_steps):
-        self._file = Path(self.path).open("w", newline="\n")
-        self._file.write(",".join(["time"] + list(names)) + "\n")
+        header = ",".join(["time"] + list(names)) + "\n"
+        if not self.background:
+            self._file = self.path.open("w", newline="\n")
+            self._file.write(header)
+            return
+        import subprocess
+        import sys
+
+        self._err = tempfile.TemporaryFile()
+        self._proc = subprocess.Popen([sys.executable, "-c", "from orchestrator.recording import _write_from_pipe; "
+                                       "_write_from_pipe()", str(self.path)], stdin=subprocess.PIPE,
+                                      stdout=subprocess.DEVNULL, stderr=self._err)
+        self._send(header.encode())
+
+    def _send(self, data: bytes):
+        try:
+            self._proc.stdin.write(struct.pack("<q", len(data)) + data)
+        except BrokenPipeError:
+            self._proc.wait()
+            raise RuntimeError(f"the process writing {self.path} died: {self._errors()}") from None
+
+    def _errors(self) -> str:
+        self._err.seek(0)
+        return self._err.read().decode(errors="replace").strip()[-2000:] or f"exit status {self._proc.returncode}"
 
     def _write(self, t, rows):
-        lines = [",".join(map(repr, [ti] + row)) for ti, row in zip(t.tolist(), rows.tolist())]
-        self._file.write("\n".join(lines) + "\n")
-        self.rows_written += len(lines)
+        if self._proc is not None:
+            block = np.column_stack([t, rows]).astype("<f8")
+            self._send(struct.pack("<qq", *block.shape) + block.tobytes())
+        else:
+            self._file.write(csv_lines(t, rows))
+        self.rows_written += len(t)
 
     def chunk(self, k, t, rows):
         keep = k % self.every == 0
@@ -162,4 +200,39 @@ class CsvWriter:
     def finish(self, complete):
         if self._last is not None and not self._last[0]:
             self._write(self._last[1], self._last[2])
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
+        if self._proc is not None:
+            self._proc.stdin.close()
+            if self._proc.wait() != 0:
+                raise RuntimeError(f"the process writing {self.path} failed: {self._errors()}")
+
+
+def _write_from_pipe() -> None:
+    """The background writer's main: messages from stdin (8-byte length, then the bytes: first the
+    header text, then blocks of rows x columns float64) to CSV text in the file named on the command line."""
+    import signal
+    import sys
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)      # Ctrl-C is for the run; this writes what it gets
+    source = sys.stdin.buffer
+
+    def message():
+        size = source.read(8)
+        if len(size) < 8:
+            return None
+        data = source.read(struct.unpack("<q", size)[0])
+        return data
+
+    with open(sys.argv[1], "w", newline="\n") as out:
+        header = message()
+        if header is None:
+            return
+        out.write(header.decode())
+        while (data := message()) is not None:
+            rows, cols = struct.unpack("<qq", data[:16])
+            if len(data) != 16 + 8 * rows * cols:
+                break                                   # the sender died in the middle of a block
+            block = np.frombuffer(data[16:], dtype="<f8").reshape(rows, cols)
+            out.write(csv_lines(block[:, 0], block[:, 1:]))
+            out.flush()

@@ -22,13 +22,14 @@ from pythonfmu.enums import Fmi2Status
 
 from components.pid import PIDGains, PIDState, pid_step
 from components.stepping import same_step
-from delta_fmi_support import check_finite, fail, finish_model_description, register_parameter, register_vector
+from delta_fmi_support import (BlockReals, check_finite, fail, finish_model_description, register_parameter,
+                               register_vector)
 
 
 _INPUT_NAMES = [f"{n}[{j}]" for n in ("theta_ref", "theta", "tau_ff") for j in (1, 2, 3)]
 
 
-class DeltaController(Fmi2Slave):
+class DeltaController(BlockReals, Fmi2Slave):
     author = "delta-cosim"
     description = "Discrete per-joint PID on e = theta_ref - theta, plus feedforward torque"
 
@@ -98,7 +99,7 @@ class DeltaController(Fmi2Slave):
                      Fmi2Status.error)
             return False
         values = self.theta_ref + self.theta + self.tau_ff
-        if not check_finite(self, zip(_INPUT_NAMES, values), current_time):
+        if not check_finite(self, _INPUT_NAMES, values, current_time):
             return False
         tau, self._state = self._sample()
         self.tau[:] = tau

@@ -1,8 +1,9 @@
-"""Helpers shared by the three slave scripts (shipped inside each FMU).
+"""Helpers shared by the slave scripts (shipped inside each FMU).
 
 Registration of vector and parameter variables with units in their
 descriptions, the ModelStructure that pythonfmu leaves out (InitialUnknowns and
-output dependencies), and checks that turn bad input into a logged FMI error.
+output dependencies), checks that turn bad input into a logged FMI error, and
+:class:`BlockReals`, the fast path for fmi2GetReal / fmi2SetReal.
 """
 from __future__ import annotations
 
@@ -25,14 +26,86 @@ _ROBOT_UNITS = {
 }
 
 
+class BlockReals:
+    """Put first among a slave's bases: fmi2GetReal and fmi2SetReal of variables registered with
+    :func:`register_vector` and :func:`register_output` go list by list instead of value by value.
+
+    pythonfmu 0.7 looks up, type-checks and calls one getter (or setter) per value; the master
+    reads and writes the same value references every step. For each list of value references
+    met, a reader (writer) is built once: runs of consecutive elements of one vector become one
+    slice, and an input vector's ``on_set`` is called once per call. Values and their order are
+    exactly pythonfmu's; a reference outside these blocks goes the pythonfmu way (and its errors).
+    """
+
+    def _block_table(self) -> dict:
+        return self.__dict__.setdefault("_delta_blocks", {})
+
+    def _plan(self, vrs, writing: bool):
+        """[(block source, first, stop, values list, on_set)] for ``vrs``, or None if any is not a block."""
+        table, parts = self._block_table(), []
+        for vr in vrs:
+            block = table.get(vr)
+            if block is None or (writing and block[2] is None):
+                return None
+            source, index, values, on_set = block
+            if parts and parts[-1][0] is source and parts[-1][2] == index:
+                parts[-1][2] = index + 1
+            else:
+                parts.append([source, index, index + 1, values, on_set])
+        return parts
+
+    def get_real(self, vrs):
+        key = tuple(vrs)
+        cache = self.__dict__.setdefault("_delta_readers", {})
+        reader = cache.get(key)
+        if reader is None:
+            parts = self._plan(key, writing=False)
+            if parts is None:
+                return super().get_real(vrs)
+            parts = [(src, a, b) for src, a, b, _, _ in parts]
+
+            def reader():
+                out = []
+                for src, a, b in parts:
+                    out += src()[a:b]
+                return out
+            cache[key] = reader
+        return reader()
+
+    def set_real(self, vrs, values):
+        key = tuple(vrs)
+        cache = self.__dict__.setdefault("_delta_writers", {})
+        writer = cache.get(key)
+        if writer is None:
+            parts = self._plan(key, writing=True)
+            if parts is None:
+                return super().set_real(vrs, values)
+            slices, offset = [], 0
+            for _, a, b, target, on_set in parts:
+                slices.append((target, a, b, offset, offset + b - a))
+                offset += b - a
+            hooks = list(dict.fromkeys(on_set for *_, on_set in parts if on_set is not None))
+
+            def writer(values):
+                for target, a, b, i, j in slices:
+                    target[a:b] = values[i:j]
+                for hook in hooks:
+                    hook()
+            cache[key] = writer
+        writer(values)
+
+
 def register_vector(slave, name: str, causality, what: str, unit: str, on_set=None, read=None) -> list:
     """Register ``name[1..3]`` backed by the list attribute ``slave.<name>`` (FMI structured names).
 
     ``on_set()`` is called after an input or parameter element is set; ``read()``,
-    if given, returns the list to read outputs from (computed on demand).
+    if given, returns the list to read outputs from (computed on demand). The elements
+    form one block for :class:`BlockReals`.
     """
     values = getattr(slave, name)
     source = read or (lambda: values)
+    writable = causality in (Fmi2Causality.input, Fmi2Causality.parameter)
+    blocks = slave.__dict__.setdefault("_delta_blocks", {})
     for i in range(len(values)):
         kwargs = dict(causality=causality, description=f"{what} {i + 1}, {unit}",
                       getter=lambda i=i: source()[i])
@@ -46,13 +119,18 @@ def register_vector(slave, name: str, causality, what: str, unit: str, on_set=No
             kwargs["variability"] = Fmi2Variability.fixed
         elif causality == Fmi2Causality.output:
             kwargs["initial"] = Fmi2Initial.calculated
-        slave.register_variable(Real(f"{name}[{i + 1}]", **kwargs), nested=False)
+        var = Real(f"{name}[{i + 1}]", **kwargs)
+        slave.register_variable(var, nested=False)
+        blocks[var.value_reference] = (source, i, values if writable else None, on_set)
     return values
 
 
 def register_output(slave, name: str, what: str, unit: str) -> None:
-    slave.register_variable(Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
-                                 description=f"{what}, {unit}"))
+    """A scalar Real output backed by ``slave.<name>``."""
+    var = Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated, description=f"{what}, {unit}")
+    slave.register_variable(var)
+    blocks = slave.__dict__.setdefault("_delta_blocks", {})
+    blocks[var.value_reference] = (lambda: (getattr(slave, name),), 0, None, None)
 
 
 def register_parameter(slave, name: str, what: str, unit: str = "") -> None:
@@ -102,9 +180,16 @@ def finish_model_description(root, feedthrough: dict):
     return root
 
 
-def check_finite(slave, names_values, time: float) -> bool:
-    """Log an error naming the first non-finite input and return False (fmi2Discard)."""
-    for name, value in names_values:
+def check_finite(slave, names, values, time: float) -> bool:
+    """Log an error naming the first non-finite input and return False (fmi2Discard).
+
+    The sum of finite values minus itself is 0; only when it is not (a NaN, an infinity or
+    an overflowing sum) are the values looked at one by one: this runs every step.
+    """
+    total = sum(values)
+    if total - total == 0.0:
+        return True
+    for name, value in zip(names, values):
         if not math.isfinite(value):
             slave.log(f"{slave.modelName} '{slave.instance_name}': input {name} = {value!r} at t = {time:.6g} s "
                       f"is not finite", Fmi2Status.error)

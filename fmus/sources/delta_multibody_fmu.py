@@ -187,7 +187,7 @@ class DeltaMultibody(Fmi2Slave):
                      f"this FMU has a fixed communication step of {COMMUNICATION_STEP!r} s", Fmi2Status.error)
             return False
         names = [f"motor_torque_{i + 1}" for i in range(3)]
-        if not check_finite(self, zip(names, self.motor_torque), current_time):
+        if not check_finite(self, names, self.motor_torque, current_time):
             return False
         self._model.step([v * 1e-3 for v in self.motor_torque], COMMUNICATION_STEP)
         state = list(self._model.theta) + list(self._model.omega)

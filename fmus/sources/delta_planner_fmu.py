@@ -6,7 +6,7 @@ function of time: after doStep(t, h) the outputs are the references at t + h.
 from pythonfmu import Fmi2Causality, Fmi2Slave
 
 from components.planner import PlannerSettings
-from delta_fmi_support import (fail, finish_model_description, register_output, register_parameter,
+from delta_fmi_support import (BlockReals, fail, finish_model_description, register_output, register_parameter,
                                register_robot_parameters, register_vector, robot_parameters)
 
 #: the planner's own settings (not the robot's), FMU parameter name -> description
@@ -21,7 +21,7 @@ _SETTINGS = {
 }
 
 
-class DeltaPlanner(Fmi2Slave):
+class DeltaPlanner(BlockReals, Fmi2Slave):
     author = "delta-cosim"
     description = ("Delta robot trajectory planner: LSPB Cartesian segments, optionally smoothed by a quintic "
                    "joint-space spline (Cartesian and joint space combined)")

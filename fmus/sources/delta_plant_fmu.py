@@ -10,11 +10,11 @@ from pythonfmu import Fmi2Causality, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 from components.plant import ScalarModel
-from delta_fmi_support import (check_finite, fail, finish_model_description, register_output, register_parameter,
-                               register_robot_parameters, register_vector, robot_parameters)
+from delta_fmi_support import (BlockReals, check_finite, fail, finish_model_description, register_output,
+                               register_parameter, register_robot_parameters, register_vector, robot_parameters)
 
 
-class DeltaPlant(Fmi2Slave):
+class DeltaPlant(BlockReals, Fmi2Slave):
     author = "delta-cosim"
     description = "Delta parallel robot, lumped rigid-body model (paper eqs. 13-22), explicit RK4"
 
@@ -65,7 +65,7 @@ class DeltaPlant(Fmi2Slave):
         self.omega[:] = omega
 
     def do_step(self, current_time, step_size):
-        if not check_finite(self, zip(("tau[1]", "tau[2]", "tau[3]"), self.tau), current_time):
+        if not check_finite(self, ("tau[1]", "tau[2]", "tau[3]"), self.tau, current_time):
             return False
         try:
             theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps)
