@@ -187,7 +187,14 @@ def _forget(prefix: str) -> None:
 
 
 def _build_python(names, out: Path) -> dict:
+    import pythonfmu
     from pythonfmu import FmuBuilder
+
+    if not FmuBuilder.has_binary():
+        # a pythonfmu FMU puts its resources/ (with a copy of pythonfmu, without binaries) on sys.path:
+        # in a process that ran one before importing pythonfmu, that copy is what "import pythonfmu" finds
+        raise RuntimeError(f"pythonfmu imported from {Path(pythonfmu.__file__).parent} has no FMU binaries: "
+                           f"import pythonfmu before loading any pythonfmu FMU in this process")
 
     built = {}
     with tempfile.TemporaryDirectory(prefix="delta_shim_") as shim_dir:

@@ -25,6 +25,7 @@ import contextlib
 import math
 import time as _time
 from dataclasses import dataclass
+from operator import itemgetter
 
 import numpy as np
 
@@ -120,6 +121,11 @@ class _Member:
     read: object = None          #: set once instantiated: () -> list of outputs
     write: object = None         #: set once instantiated: (values) -> None
 
+    def __post_init__(self):
+        self.end = self.offset + len(self.output_names)      #: one past its last output in the row
+        self.gather = (itemgetter(*self.sources) if len(self.sources) > 1 else
+                       (lambda row, p=self.sources[0]: (row[p],)) if self.sources else None)
+
 
 def _parameters(spec, step: float) -> dict:
     params = dict(spec.parameters)
@@ -198,17 +204,17 @@ def _exchange(members, row: list, t: float, k: int) -> None:
             s = sum(values)
             if s - s:
                 _not_finite(m, values, t)
-            row[m.offset:m.offset + len(m.output_names)] = values
+            row[m.offset:m.end] = values
     for m in members:  # ... the others are read once their inputs are set at t
         if m.write is not None and k % m.ratio == 0:
             m.fmu.time = t
-            m.write([row[p] for p in m.sources])
+            m.write(m.gather(row))
             if m.feedthrough:
                 values = m.read()
                 s = sum(values)
                 if s - s:
                     _not_finite(m, values, t)
-                row[m.offset:m.offset + len(m.output_names)] = values
+                row[m.offset:m.end] = values
 
 
 def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None) -> Results:

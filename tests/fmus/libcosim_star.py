@@ -1,12 +1,14 @@
 """The paper's star with our three FMUs wired in libcosim (a Jacobi master), as star.toml wires them.
 
 Usage: python libcosim_star.py PLANNER.fmu CONTROLLER.fmu PLANT.fmu STEP_S STOP_S
-Prints the peak tracking error per joint (rad) as JSON. The plant starts at rest at the plan's
+Prints the peak tracking error per joint (rad) and the stepping loop's wall time (s, with the
+observer reads that compute the error) as JSON. The plant starts at rest at the plan's
 first point (star.toml's [[initial]] link, computed here). Run in its own process so that
 libcosim's copies of the FMU libraries never meet fmpy's.
 """
 import json
 import sys
+import time
 
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimObserver import CosimObserver
@@ -35,13 +37,15 @@ def main(planner, controller, plant, step, stop):
     observer = CosimObserver.create_last_value()
     ex.add_observer(observer)
     peak = [0.0, 0.0, 0.0]
+    t0 = time.perf_counter()
     for _ in range(steps):
         if not ex.step(1):
             raise SystemExit("libcosim step failed")
         r = observer.last_real_values(idx["planner"], [ref["planner"][n] for n in V3("theta_ref")])
         m = observer.last_real_values(idx["plant"], [ref["plant"][n] for n in V3("theta")])
         peak = [max(p, abs(a - b)) for p, a, b in zip(peak, r, m)]
-    print("RESULT " + json.dumps({"peak_tracking_error_rad": peak}), flush=True)
+    print("RESULT " + json.dumps({"peak_tracking_error_rad": peak, "loop_wall_s": time.perf_counter() - t0}),
+          flush=True)
 
 
 if __name__ == "__main__":
