@@ -108,6 +108,22 @@ class JointPlan:
         out = powers @ self._coef[i]                  # (4, 3)
         return out[0], out[1], out[2], out[3]
 
+    def parameter_derivatives(self, s: float) -> np.ndarray:
+        """theta(s) and its first three derivatives with respect to the spline parameter s, shape (4, 3).
+
+        The spline's parameter is this plan's own time (s), so the rows are in rad, rad/s,
+        rad/s^2, rad/s^3 per unit of s. Unlike :meth:`evaluate` there is no hold at rest:
+        s is clamped to [t_start, t_end] and the end values are the spline's own (with
+        ``ends="paper"`` the first derivative is not zero there). Used to re-time the path
+        (components.time_optimal); same cached coefficients as :meth:`evaluate`.
+        """
+        breaks = self._breaks
+        s = min(max(s, breaks[0]), float(self.times[-1]))
+        i = max(bisect.bisect_right(breaks, s) - 1, 0)
+        dt = s - breaks[i]
+        powers = np.array([1.0, dt, dt * dt, dt ** 3, dt ** 4, dt ** 5])
+        return powers @ self._coef[i]
+
     def derivatives(self, times, order: int = 0) -> np.ndarray:
         """The order-th derivative of theta at an array of times (inside the plan), (len, 3)."""
         return self.spline(np.asarray(times, float), nu=order)
