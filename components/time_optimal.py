@@ -238,8 +238,12 @@ def _torque_constraint(params: RobotParameters, tau_max, interpolation):
 
 def _solve(params, path, grid, limits: JointLimits):
     """One TOPP-RA solve, rest to rest: the path velocity s' at the grid points."""
-    import toppra.algorithm as ta
-    import toppra.constraint as tc
+    try:
+        import toppra.algorithm as ta
+        import toppra.constraint as tc
+    except ImportError as exc:
+        raise ParameterError(f"timing='time_optimal' needs the optional package toppra 0.6 "
+                             f"(pip install 'toppra>=0.6.10,<0.7'): {exc}") from None
 
     interp = tc.DiscretizationType.Interpolation
     vel = np.array(limits.max_velocity)
