@@ -109,7 +109,7 @@ def _imports(path: Path) -> tuple:
         if not isinstance(node, ast.ImportFrom):
             continue
         if node.level == 1 and in_components:
-            mods.add(node.module)
+            mods.update([node.module] if node.module else [a.name for a in node.names])   # from . import x
         elif node.level == 0 and node.module and node.module.startswith("components."):
             mods.add(node.module.split(".", 1)[1])
         elif node.level == 0 and node.module in _helpers():

@@ -111,7 +111,7 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
         write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")
         raise
-    summary = metrics.result(results.wall_time_s)
+    summary = metrics.result(results.wall_time_s, results.calculated)
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
     if plots:
         run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
@@ -124,9 +124,16 @@ def _joints(values, scale: float = 1.0, digits: int = 3) -> str:
 
 def _summary(metrics: dict, out_dir: Path) -> str:
     f = _joints
-    lines = [f"mode {metrics['mode'] or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms in "
-             f"{metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})",
-             "                              joint 1   joint 2   joint 3",
+    own = {f"{step * 1e3:g} ms" for step in metrics.get("fmu_steps_s", {}).values()}
+    rates = "" if len(own) <= 1 else " (" + ", ".join(f"{name} {step * 1e3:g} ms" for name, step in
+                                                     metrics["fmu_steps_s"].items()) + ")"
+    lines = [f"mode {metrics['mode'] or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms{rates} in "
+             f"{metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
+    if "plan_duration_s" in metrics:
+        scale = metrics.get("plan_time_scale", 1.0)
+        lines.append(f"plan: {metrics['plan_duration_s']:.4g} s" + (f", slowed {scale:.4g}x to meet the joint limits"
+                                                                    if scale != 1.0 else ""))
+    lines += ["                              joint 1   joint 2   joint 3",
              f"peak tracking error [mrad] {f(metrics['peak_tracking_error_rad'], 1e3)}",
              f"rms tracking error [mrad]  {f(metrics['rms_tracking_error_rad'], 1e3)}",
              f"peak torque [N*m]          {f(metrics['peak_torque_Nm'])}",
@@ -219,6 +226,7 @@ def cmd_analyze(args):
 
     from components.analysis import analyse_pid, coupled_pole_radius
     from components.kinematics import inverse_kinematics
+    from components.limits import measure_peaks
     from components.parameters import ParameterError
     from components.pid import PIDGains
     from components.planner import PlannerSettings
@@ -242,6 +250,11 @@ def cmd_analyze(args):
         loops = analyse_pid(robot, gains, theta0, h_plant)
         radius = coupled_pole_radius(robot, gains, theta0, h_plant)
         radius_delayed = coupled_pole_radius(robot, gains, theta0, h_plant, delayed=True)
+    try:
+        reference, report = settings.plan_with_report(scenario.start_time)
+    except ValueError as exc:              # the planner's own refusal: the scenario cannot run
+        raise ScenarioError(f"{scenario.source}: [fmus.planner.parameters]: {exc}") from None
+    peaks = report.peaks or measure_peaks(robot, reference, settings.sample_time)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(f"PID loop analysis at the start pose theta0 = {[round(float(v), 5) for v in theta0]} rad, "
@@ -267,8 +280,15 @@ def cmd_analyze(args):
     verdict = lambda r: "stable" if r < 1.0 else "UNSTABLE: the run will diverge"  # noqa: E731
     print(f"coupled 3x3 sampled loop: largest |closed-loop pole| {radius:.5f} ({verdict(radius)}); with one sample "
           f"of delay {radius_delayed:.5f} ({verdict(radius_delayed)})")
+    print(f"plan: {report.plan_duration_s:.4g} s, {report.samples_per_segment} samples per segment, path within "
+          f"{report.path_deviation_m * 1e3:.3f} mm of the segments, time scale {report.time_scale:.4g}; "
+          f"peaks per joint, sampled every {peaks.sample_time * 1e3:g} ms (time, segment):\n{peaks.summary()}")
     doc = {"pid_step_s": h_pid, "plant_step_s": h_plant, "joints": rows, "coupled_pole_radius": radius,
-           "coupled_pole_radius_delayed": radius_delayed}
+           "coupled_pole_radius_delayed": radius_delayed,
+           "plan": {"duration_s": report.plan_duration_s, "samples_per_segment": report.samples_per_segment,
+                    "path_deviation_m": report.path_deviation_m, "time_scale": report.time_scale,
+                    "peaks": {q: [{"value": p.value, "time_s": p.time, "segment": p.segment} for p in peaks.of(q)]
+                              for q in ("velocity", "acceleration", "jerk", "torque")}}}
     write_file(out / "analysis.json", json.dumps(doc, indent=2) + "\n")
     bode_plot(loops, gains, out / "bode.png", h_plant)
     print(f"written to {out}/ (analysis.json, bode.png)")

@@ -45,8 +45,9 @@ class FmuError(RuntimeError):
     def __init__(self, instance: str, call: str, time, detail: str, log=()):
         where = "" if time is None else f" at t = {time:.6g} s"
         text = f"FMU '{instance}': {call} failed{where}: {detail}"
-        if log:
-            text += "\n  FMU log:\n" + "\n".join(f"    {line}" for line in log)
+        said = [line for line in log if not line.startswith("[OK]")]    # its warnings and errors
+        if said:
+            text += "\n  FMU log:\n" + "\n".join(f"    {line}" for line in said)
         super().__init__(text)
         self.instance, self.call, self.time, self.log = instance, call, time, list(log)
 

@@ -162,6 +162,12 @@ def _wire(scenario: Scenario, fmus: dict, steps: dict):
     return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
 
 
+def _calculated_parameters(fmus: dict) -> dict:
+    """Every calculated parameter of every FMU, read once initialisation is over: {"instance.name": value}."""
+    return {f"{i}.{name}": fmu.get(name) for i, fmu in fmus.items()
+            for name, v in fmu.variables.items() if v.causality == "calculatedParameter"}
+
+
 def _feedthrough(md) -> bool:
     """An output depends directly on an input (ModelStructure; no dependencies listed means every one).
     Dependencies on states or parameters are not feedthrough: Model Exchange outputs list their states."""
@@ -267,6 +273,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
         steps = fmu_steps(scenario, fmus)
         members, initial, names = _wire(scenario, fmus, steps)
         row = [0.0] * len(names)
+        calculated = {}
         clock = _time.perf_counter
         wall0, t = clock(), t0
 
@@ -274,7 +281,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
             time, data = memory.arrays() if memory is not None else (np.zeros(0), np.zeros((0, len(names))))
             last = recorder.last_time if recorder.last_time is not None else float("nan")
             return Results(names, time, data, complete, message, clock() - wall0, h, recorder.rows_seen, last,
-                           dict(steps))
+                           dict(steps), calculated)
 
         try:
             _initialise(scenario, fmus, members, initial, steps)
@@ -289,6 +296,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
         except KeyboardInterrupt:
             holder.hold()
             raise
+        calculated.update(_calculated_parameters(fmus))
         recorder.start(names, n, steps)
         complete = False
         try:

@@ -135,8 +135,9 @@ class MetricsObserver:
     def finish(self, complete):
         pass
 
-    def result(self, wall_time_s: float) -> dict:
-        """The metrics as plain numbers (for metrics.json)."""
+    def result(self, wall_time_s: float, calculated=None) -> dict:
+        """The metrics as plain numbers (for metrics.json); ``calculated``: the run's calculated parameters
+        (Results.calculated), for the [metrics] keys that name one (``plan_duration``, ``time_scale``)."""
         out = {
             "mode": self.mode,
             "peak_tracking_error_rad": self._error_peak.value.tolist(),
@@ -149,6 +150,9 @@ class MetricsObserver:
             out["peak_ref_jerk_rad_per_s3"] = self._jerk.value.tolist()
         if self._path is not None:
             out["peak_path_deviation_m"] = self._deviation
+        for key, name in (("plan_duration", "plan_duration_s"), ("time_scale", "plan_time_scale")):
+            if key in self.spec and calculated and self.spec[key] in calculated:
+                out[name] = calculated[self.spec[key]]
         out["steps"] = max(self.rows - 1, 0)
         out["step_size_s"] = self.step_size
         out["fmu_steps_s"] = dict(self.steps)
@@ -164,7 +168,7 @@ def compute_metrics(results, spec: dict, mode: str = "", waypoints=None, steps=N
     obs.start(results.names, len(results.time) - 1, results.fmu_steps_s)
     if len(results.time):
         obs.chunk(np.arange(len(results.time)), results.time, results.data)
-    return obs.result(results.wall_time_s)
+    return obs.result(results.wall_time_s, results.calculated)
 
 
 def reduction_percent(baseline: dict, improved: dict) -> dict:

@@ -97,6 +97,7 @@ class Results:
     rows_seen: int = 0                             #: rows the master produced (recorded or not)
     last_time_s: float = float("nan")              #: time of the last row produced, s
     fmu_steps_s: dict = field(default_factory=dict)   #: each instance's communication step, s
+    calculated: dict = field(default_factory=dict)    #: calculated parameters after initialisation, by name
 
     def column(self, name: str) -> np.ndarray:
         try:

@@ -102,6 +102,18 @@ def _positive(key, value, source, table="[master]"):
     return float(value)
 
 
+def _expand_vectors(params: dict) -> dict:
+    """A list value sets the elements of a vector: ``Kp = [75, 75, 70]`` is ``Kp[1]``, ``Kp[2]``, ``Kp[3]``."""
+    out = {}
+    for key, value in params.items():
+        if isinstance(value, list) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                      for v in value):
+            out.update({f"{key}[{i}]": v for i, v in enumerate(value, start=1)})
+        else:
+            out[key] = value
+    return out
+
+
 def _check_keys(where, table, allowed, source):
     if not isinstance(table, dict):
         raise ScenarioError(f"{source}: {where} must be a table, got {table!r}")
@@ -159,6 +171,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
         params = table.get("parameters", {})
         if not isinstance(params, dict):
             raise ScenarioError(f"{source}: [fmus.{name}.parameters] must be a table")
+        params = _expand_vectors(params)
         for key, value in params.items():
             if not isinstance(value, (str, int, float, bool)):
                 raise ScenarioError(f"{source}: [fmus.{name}.parameters].{key} = {value!r} must be a number, "
@@ -193,7 +206,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
                                         f"{end.split('.', 1)[0]!r} is declared in [fmus]")
     metrics = data.get("metrics", {})
     _check_keys("[metrics]", metrics, ("reference", "measured", "torque", "reference_acceleration",
-                                       "reference_position", "position"), source)
+                                       "reference_position", "position", "plan_duration", "time_scale"), source)
     return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source)
 
 

@@ -161,21 +161,26 @@ def finish_model_description(root, feedthrough: dict):
     """Add InitialUnknowns and output dependencies to pythonfmu's modelDescription element.
 
     ``feedthrough`` maps an output name to the input names it depends on directly
-    (missing or empty: no direct dependence).
+    (missing or empty: no direct dependence). InitialUnknowns lists the outputs and the
+    calculated parameters, in index order (FMI 2.0, section 2.2.8).
     """
     variables = root.find("ModelVariables")
     index = {v.get("name"): str(i + 1) for i, v in enumerate(variables)}
     structure = root.find("ModelStructure")
     outputs = structure.find("Outputs")
-    initial = structure.makeelement("InitialUnknowns", {})
+    unknowns = set()
     for unknown in list(outputs) if outputs is not None else []:
         name = variables[int(unknown.get("index")) - 1].get("name")
         deps = feedthrough.get(name, ())
         unknown.set("dependencies", " ".join(index[d] for d in deps))
         if deps:
             unknown.set("dependenciesKind", " ".join("fixed" for _ in deps))
-        initial.append(initial.makeelement("Unknown", {"index": unknown.get("index")}))
-    if len(initial):
+        unknowns.add(int(unknown.get("index")))
+    unknowns.update(i + 1 for i, v in enumerate(variables) if v.get("causality") == "calculatedParameter")
+    if unknowns:
+        initial = structure.makeelement("InitialUnknowns", {})
+        for i in sorted(unknowns):
+            initial.append(initial.makeelement("Unknown", {"index": str(i)}))
         structure.append(initial)
     return root
 

@@ -3,9 +3,10 @@
 No inputs. Plans once when initialisation ends, then every output is a pure
 function of time: after doStep(t, h) the outputs are the references at t + h.
 """
-from pythonfmu import Fmi2Causality, Fmi2Slave
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial
 
-from components.planner import PlannerSettings
+from components.planner import LIMIT_FIELDS, PlannerSettings
 from delta_fmi_support import (BlockReals, fail, finish_model_description, register_output, register_parameter,
                                register_robot_parameters, register_vector, robot_parameters)
 
@@ -18,7 +19,23 @@ _SETTINGS = {
     "mode": '"cartesian" (IK of the LSPB plan) or "combined" (quintic joint spline)',
     "ends": 'spline end conditions: "rest" (1st, 2nd derivative 0) or "paper" (2nd, 3rd)',
     "feedforward": 'tau_ff: "none", "hold", "gravity" or "inverse_dynamics"',
+    "path_tolerance": "largest distance of the smoothed path from the straight segments (0: use "
+                      "samples_per_segment), m",
+    "limits": '"check" (a plan outside the joint limits fails initialisation) or "scale" (slowed until they hold)',
+    "timing": '"fixed" (LSPB, the paper\'s) or "time_optimal" (TOPP-RA under the limits; combined mode)',
+    "sample_time": "the step the plan is checked against its joint limits at, s",
 }
+#: per-joint limits: name -> (what, unit); 1e30 and above: no limit
+_LIMITS = {"max_velocity": ("velocity limit of joint", "rad/s"),
+           "max_acceleration": ("acceleration limit of joint", "rad/s^2"),
+           "max_jerk": ("jerk limit of joint", "rad/s^3"),
+           "max_torque": ("torque limit (inverse dynamics with the payload) of joint", "N*m")}
+#: what planning decided, known once initialisation ends: name -> (what, unit, PlanReport field)
+_REPORT = {"plan_duration": ("time from the first waypoint to the end of the motion", "s", "plan_duration_s"),
+           "time_scale": ("uniform slowing applied to meet the limits (1: none)", "1", "time_scale"),
+           "path_deviation": ("largest distance of the smoothed path from the straight segments", "m",
+                              "path_deviation_m"),
+           "samples_per_segment_used": ("interpolation points per segment used", "", "samples_per_segment")}
 
 
 class DeltaPlanner(BlockReals, Fmi2Slave):
@@ -32,7 +49,17 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
         for name, what in _SETTINGS.items():
             setattr(self, name, getattr(defaults, name))
             register_parameter(self, name, what)
+        for name in LIMIT_FIELDS:
+            setattr(self, name, list(getattr(defaults, name)))
+            register_vector(self, name, Fmi2Causality.parameter, *_LIMITS[name])
         register_robot_parameters(self)
+        self._report = None
+        for name, (what, unit, key) in _REPORT.items():
+            kind = Integer if key == "samples_per_segment" else Real
+            self.register_variable(kind(name, causality=Fmi2Causality.calculatedParameter,
+                                        variability=Fmi2Variability.fixed, initial=Fmi2Initial.calculated,
+                                        description=f"{what}, {unit}" if unit else what,
+                                        getter=lambda key=key: getattr(self._report, key) if self._report else 0))
         self.theta_ref = [0.0, 0.0, 0.0]
         self.omega_ref = [0.0, 0.0, 0.0]
         self.alpha_ref = [0.0, 0.0, 0.0]
@@ -55,8 +82,12 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            settings = PlannerSettings(robot=robot_parameters(self), **{n: getattr(self, n) for n in _SETTINGS})
-            self._reference = settings.plan(self._time)
+            settings = PlannerSettings(robot=robot_parameters(self), **{n: getattr(self, n) for n in _SETTINGS},
+                                       **{n: tuple(getattr(self, n)) for n in LIMIT_FIELDS})
+            self._reference, self._report = settings.plan_with_report(self._time)
+            if self._report.peaks is not None:
+                self.log(f"DeltaPlanner '{self.instance_name}': plan peaks (time, segment):\n"
+                         f"{self._report.peaks.summary()}")
             self._publish(self._time)
         except Exception as exc:
             fail(self, "could not plan", exc, self._time)

@@ -18,8 +18,8 @@ from orchestrator.fmu import Fmu, FmuError
 
 H = 5e-4
 P = RobotParameters()
-SI_UNITS = {"rad", "rad/s", "rad/s^2", "m", "m/s", "m/s^2", "s", "kg", "kg*m^2", "N*m", "N*m/rad",
-            "N*m/(rad*s)", "N*m*s/rad"}
+SI_UNITS = {"rad", "rad/s", "rad/s^2", "rad/s^3", "m", "m/s", "m/s^2", "s", "kg", "kg*m^2", "N*m", "N*m/rad",
+            "N*m/(rad*s)", "N*m*s/rad", "1"}
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
 
 
@@ -29,7 +29,7 @@ def test_validation_is_clean_and_state_capability_declared(fmu_paths, name):
     with Fmu(fmu_paths[name], "x") as fmu:
         assert fmu.capability("canGetAndSetFMUstate")
         for v in fmu.md.modelVariables:
-            if v.type == "Real" and v.causality in ("input", "output", "parameter"):
+            if v.type == "Real" and v.causality in ("input", "output", "parameter", "calculatedParameter"):
                 unit = (v.description or "").rsplit(", ", 1)[-1]
                 assert unit in SI_UNITS, f"{v.name}: description {v.description!r} does not end with an SI unit"
 
