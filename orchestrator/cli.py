@@ -274,6 +274,39 @@ def cmd_analyze(args):
     print(f"written to {out}/ (analysis.json, bode.png)")
 
 
+def cmd_export_ssp(args):
+    from .ssp import export_ssp, fmpy_call
+
+    scenario = _prepare(args)
+    out = Path(args.out) if args.out else Path("out") / f"{Path(scenario.source).stem}.ssp"
+    export = export_ssp(scenario, _fmu_paths(args.fmu_dir, scenario), out)
+    names = ", ".join(f"{c.name} ({c.step * 1e3:g} ms)" for c in export.components)
+    print(f"wrote {out}: {names}; {export.connections} connections ({export.transformations} with a linear "
+          f"transformation); {export.start_time:g} to {export.stop_time:g} s at a base step of "
+          f"{export.step_size * 1e3:g} ms")
+    print(f"libcosim: CosimExecution.from_ssp_file({str(out)!r}), then step it "
+          f"{round((export.stop_time - export.start_time) / export.step_size)} times")
+    print(f"fmpy:     {fmpy_call(export)}")
+    for limit in export.fmpy_limits:
+        print(f"note: fmpy.ssp cannot run this archive as exported: {limit}")
+
+
+_SSP_HELP = """\
+The archive holds SystemStructure.ssd (components, connectors with units, connections with a
+LinearTransformation where port maps or units differ, the master step as an OSP FixedStepAlgorithm
+and each component's own step as an OSP StepSizeHint), the FMUs under resources/, and the values
+our master sets (parameters, step_size_parameter, [[initial]] links) as resources/<instance>.ssv,
+bound to each component. libcosim runs it as it is: CosimExecution.from_ssp_file("FILE.ssp").
+
+fmpy 0.3.32 ignores the bindings and the DefaultExperiment; pass the times, the step and the
+system's parameter set (printed with the actual values):
+  from fmpy.ssp.simulation import simulate_ssp; from fmpy.ssp.ssd import read_ssv
+  simulate_ssp("FILE.ssp", stop_time=10.0, step_size=0.0005,
+               parameter_set=read_ssv("FILE.ssp", resource="resources/parameters.ssv"))
+It applies no transformation and runs every FMU at one step: the command says when the archive
+needs either. Model Exchange and FMI 3.0 FMUs are refused (libcosim runs FMI 2.0 co-simulation)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="delta-cosim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -302,6 +335,13 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--out", default="out/analyze")
     a.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
     a.set_defaults(func=cmd_analyze)
+    x = sub.add_parser("export-ssp", help="write the scenario as an SSP 1.0 archive for libcosim and fmpy",
+                       description=_SSP_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    x.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+    x.add_argument("--out", metavar="FILE.ssp", help="the archive to write (default out/<scenario>.ssp)")
+    x.add_argument("--stop-time", type=float, help="simulated time in s (overrides the scenario)")
+    x.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
+    x.set_defaults(func=cmd_export_ssp)
     return ap
 
 

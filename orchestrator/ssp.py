@@ -1,0 +1,415 @@
+"""SSP 1.0 export: a scenario as one archive that other FMI masters run unchanged.
+
+:func:`export_ssp` writes ``FILE.ssp``, a zip holding::
+
+    SystemStructure.ssd         components, connectors (with units), connections, steps
+    resources/<FMU>.fmu         each FMU file the scenario uses, once
+    resources/<instance>.ssv    the values our master sets in that instance, bound to its component
+    resources/parameters.ssv    the same values for the whole system ("instance.variable"), for fmpy
+
+What the scenario carries becomes SSP:
+
+* parameters (``[fmus.x.parameters]``, ``step_size_parameter`` with the FMU's own step)
+  and ``[[initial]]`` links become SSV values, typed as the FMU's model description
+  declares them. A link's value is what our master passes: its source FMUs are
+  instantiated here, given their parameters, taken out of initialisation and read (the
+  plant's theta0 is the scenario's own planner's first point). Each component binds its
+  file with ``<ssd:ParameterBinding source="resources/<instance>.ssv"/>``, the form
+  libcosim reads (its parser, ``ssp_parser.cpp``, also takes inline
+  ``ssd:ParameterValues``);
+* port maps (:mod:`orchestrator.ports`) become connections to the FMU's own variable
+  names with an ``ssc:LinearTransformation`` (target = factor * source + offset) where the
+  units or a scale and offset differ; parameters and initial values are converted;
+* the master step is the DefaultExperiment's OSP ``FixedStepAlgorithm baseStepSize``
+  (libcosim crashes without a step); each component's own step is an OSP
+  ``StepSizeHint``, which libcosim turns into its step-size decimation factor.
+
+Refused with a :class:`~orchestrator.errors.ScenarioError` naming the instance: a Model
+Exchange FMU or one without co-simulation, an FMI 3.0 FMU (libcosim and fmpy.ssp run FMI
+1.0/2.0 co-simulation FMUs only), an Enumeration parameter, and whatever our master refuses
+(steps that are not whole multiples, unknown names, wrong causalities).
+
+fmpy 0.3.32's ``fmpy.ssp.simulate_ssp`` reads neither the bindings nor the
+DefaultExperiment, applies no transformation and runs every FMU at one step; it takes
+parameter values only as ``parameter_set=`` (:func:`fmpy_call` gives the line). What an
+archive asks of it that it cannot do is listed in :attr:`Export.fmpy_limits`.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import re
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from .contracts import CONTRACTS, SI_UNITS
+from .errors import ScenarioError
+from .fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
+from .master import _pairs, _parameters, _wire, fmu_steps
+from .ports import MappedFmu, Port, ports_for
+from .scenario import Scenario
+
+NAMESPACES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+"""The prefixes are written literally: libcosim's parser (boost property_tree) matches ``ssd:``, ``ssc:``,
+``ssv:`` and ``osp:`` as text, not by namespace."""
+OSP = "com.opensimulationplatform"
+SYSTEM_SSV = "resources/parameters.ssv"
+_SSV_TYPES = ("Real", "Integer", "Boolean", "String")
+
+
+@dataclass(frozen=True)
+class Component:
+    """One instance as exported."""
+
+    name: str
+    source: str                  #: the FMU's path inside the archive
+    step: float                  #: its communication step, s
+    values: dict                 #: FMU variable name -> (SSV type, value), in FMU units
+
+
+@dataclass(frozen=True)
+class Export:
+    """What :func:`export_ssp` wrote."""
+
+    path: Path
+    components: tuple            #: Component
+    connections: int             #: scalar connections
+    transformations: int         #: of which with a LinearTransformation
+    start_time: float            #: s
+    stop_time: float             #: s
+    step_size: float             #: the base step, s
+    fmpy_limits: tuple           #: what fmpy.ssp 0.3.32 cannot do with this archive (empty: it runs it)
+
+
+def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
+    """Write ``scenario`` as an SSP 1.0 archive at ``out`` (a ``.ssp`` file). ``fmu_paths`` maps built-in
+    FMU names to files. Raises ScenarioError naming what cannot be exported."""
+    out = Path(out)
+    if out.suffix != ".ssp":
+        raise ScenarioError(f"--out {out}: the archive's name must end in .ssp (libcosim tells an archive from "
+                            f"a folder by it)")
+    with contextlib.ExitStack() as stack:
+        files = {spec.name: _fmu_file(scenario, spec, fmu_paths) for spec in scenario.fmus}
+        fmus, ports = {}, {}
+        for spec in scenario.fmus:
+            fmu = stack.enter_context(open_fmu(files[spec.name], spec.name, "co_simulation"))
+            fmus[spec.name], ports[spec.name] = _mapped(scenario, spec, fmu)
+        steps = fmu_steps(scenario, fmus)
+        _wire(scenario, fmus, steps)      # our master's checks of names and causalities
+        links = _pairs(fmus, scenario.connections)
+        initial = _pairs(fmus, scenario.initial)
+        linked = _initial_values(scenario, fmus, steps, initial)
+    sources = _archive_names(files)
+    components = tuple(Component(spec.name, sources[spec.name], steps[spec.name],
+                                 _values(scenario, spec, fmus[spec.name], ports[spec.name], steps[spec.name],
+                                         {y: v for (ib, y), v in linked.items() if ib == spec.name}))
+                       for spec in scenario.fmus)
+    connections = [_connection(ports, ia, x, ib, y) for ia, x, ib, y in links]
+    members = {"SystemStructure.ssd": _xml(_ssd(scenario, fmus, ports, components, connections))}
+    members.update({_ssv_name(c.name): _xml(_ssv(c.name, c.values)) for c in components if c.values})
+    members[SYSTEM_SSV] = _xml(_ssv("parameters", _fmpy_values(fmus, components)))
+    _write(out, members, {sources[i]: files[i] for i in files})
+    return Export(out, components, len(connections), sum(c[4] is not None for c in connections),
+                  scenario.start_time, scenario.stop_time, scenario.step_size,
+                  _fmpy_limits(scenario, fmus, components, connections))
+
+
+def fmpy_call(export: Export) -> str:
+    """The one line that runs the archive in fmpy 0.3.32 with its parameter values (after
+    ``from fmpy.ssp.simulation import simulate_ssp`` and ``from fmpy.ssp.ssd import read_ssv``)."""
+    name = repr(str(export.path))
+    return (f"simulate_ssp({name}, start_time={export.start_time!r}, stop_time={export.stop_time!r}, "
+            f"step_size={export.step_size!r}, parameter_set=read_ssv({name}, resource={SYSTEM_SSV!r}))")
+
+
+# --- reading the scenario's FMUs ---------------------------------------------------------------------------
+
+def _fmu_file(scenario: Scenario, spec, fmu_paths: dict) -> Path:
+    """The instance's FMU file, refused unless it is an FMI 2.0 co-simulation FMU."""
+    where = f"{scenario.source}: [fmus.{spec.name}]"
+    if spec.interface == "model_exchange":
+        raise ScenarioError(f"{where}: interface = 'model_exchange' cannot be exported: libcosim runs "
+                            f"co-simulation FMUs only (use the FMU's co-simulation interface, if it has one)")
+    path = Path(fmu_paths.get(spec.fmu, spec.fmu))
+    md, _ = read_fmu_file(path, spec.interface)
+    if md.coSimulation is None:
+        raise ScenarioError(f"{where}: {path.name} is a Model Exchange FMU only and cannot be exported: libcosim "
+                            f"runs co-simulation FMUs only")
+    if not md.fmiVersion.startswith("2"):
+        raise ScenarioError(f"{where}: {path.name} is an FMI {md.fmiVersion} FMU and cannot be exported: libcosim "
+                            f"and fmpy.ssp run FMI 1.0 and 2.0 FMUs only")
+    return path
+
+
+def _mapped(scenario: Scenario, spec, fmu):
+    """(the FMU as our master sees it, {contract element: Port}) through the instance's port maps."""
+    if not spec.contract:
+        return fmu, {}
+    ports = ports_for(fmu, spec.contract, spec.ports, f"{scenario.source}: [fmus.{spec.name}]")
+    seen = fmu if all(p.identity for p in ports) else MappedFmu(fmu, ports)
+    return seen, {p.contract: p for p in ports}
+
+
+def _port(ports: dict, name: str) -> Port:
+    return ports.get(name) or Port(name, name)
+
+
+def _initial_values(scenario: Scenario, fmus: dict, steps: dict, initial) -> dict:
+    """{(target instance, variable): value in SI} of the ``[[initial]]`` links, as our master passes them:
+    every FMU a link starts from (and those its own initial inputs come from) is instantiated, given its
+    parameters and its initial inputs, taken out of initialisation and read."""
+    needed = {ia for ia, *_ in initial}
+    while True:
+        more = needed | {ia for ia, x, ib, y in initial if ib in needed}
+        if more == needed:
+            break
+        needed = more
+    got, values = {}, {}
+    try:
+        with contextlib.ExitStack() as stack:
+            for spec in scenario.fmus:
+                if spec.name not in needed:
+                    continue
+                fmu = fmus[spec.name]
+                stack.callback(fmu.close)
+                fmu.instantiate(scenario.start_time, scenario.stop_time)
+                for key, value in _parameters(spec, steps[spec.name]).items():
+                    fmu.set(key, value)
+                for ia, x, ib, y in initial:
+                    if ib == spec.name:
+                        fmu.set(y, got[ia, x])
+                fmu.exit_initialization()
+                for ia, x, ib, y in initial:
+                    if ia == spec.name:
+                        got[ia, x] = fmu.get(x)
+    except (FmuError, FmuFileError, TypeError) as exc:
+        raise ScenarioError(f"{scenario.source}: the [[initial]] values could not be computed: {exc}") from None
+    for ia, x, ib, y in initial:
+        values[ib, y] = got[ia, x]
+    return values
+
+
+def _values(scenario: Scenario, spec, fmu, ports: dict, step: float, linked: dict) -> dict:
+    """{FMU variable: (SSV type, value)}: the parameters and initial values our master sets, in FMU units."""
+    out = {}
+    for key, value in {**_parameters(spec, step), **linked}.items():
+        p = _port(ports, key)
+        var = fmu.variable(key)
+        kind = var.type
+        where = f"{scenario.source}: [fmus.{spec.name}] {key}"
+        if kind not in _SSV_TYPES:
+            raise ScenarioError(f"{where} is an {kind} variable, which cannot be exported (libcosim reads "
+                                f"{', '.join(_SSV_TYPES)})")
+        if kind == "Real":
+            if isinstance(value, (bool, str)):
+                raise ScenarioError(f"{where} is a Real, got {value!r}")
+            value = float(value) if p.identity else (float(value) - p.offset) / p.scale
+            if not math.isfinite(value):     # libcosim: 'conversion of data to type "double" failed'
+                raise ScenarioError(f"{where} = {value!r}: libcosim reads finite numbers only")
+        elif kind == "Integer" and (isinstance(value, (bool, str)) or int(value) != value):
+            raise ScenarioError(f"{where} is an Integer, got {value!r}")
+        elif kind == "Boolean" and not isinstance(value, bool):
+            raise ScenarioError(f"{where} is a Boolean, got {value!r}")
+        elif kind == "String" and not isinstance(value, str):
+            raise ScenarioError(f"{where} is a String, got {value!r}")
+        out[p.name] = (kind, int(value) if kind == "Integer" else value)
+    return out
+
+
+def _connection(ports: dict, ia: str, x: str, ib: str, y: str) -> tuple:
+    """(start element, start connector, end element, end connector, (factor, offset) or None).
+
+    Our master reads SI = s_a * a + o_a from the source and writes b = (SI - o_b) / s_b, so
+    b = (s_a / s_b) * a + (o_a - o_b) / s_b: SSP's LinearTransformation from source to target."""
+    pa, pb = _port(ports[ia], x), _port(ports[ib], y)
+    factor, offset = pa.scale / pb.scale, (pa.offset - pb.offset) / pb.scale
+    return ia, pa.name, ib, pb.name, None if (factor == 1.0 and offset == 0.0) else (factor, offset)
+
+
+def _archive_names(files: dict) -> dict:
+    """instance -> ``resources/<file>.fmu`` in the archive: one copy per FMU file, distinct names."""
+    names, by_file = {}, {}
+    for instance, path in files.items():
+        key = Path(path).resolve()
+        if key not in by_file:
+            stem, n = Path(path).stem, 1
+            name = f"resources/{stem}.fmu"
+            while name in by_file.values():
+                n += 1
+                name = f"resources/{stem}_{n}.fmu"
+            by_file[key] = name
+        names[instance] = by_file[key]
+    return names
+
+
+def _ssv_name(instance: str) -> str:
+    return f"resources/{re.sub(r'[^A-Za-z0-9_.-]', '_', instance)}.ssv"
+
+
+# --- the XML -----------------------------------------------------------------------------------------------
+
+def _el(parent, tag: str, **attrib) -> ET.Element:
+    """A new element (under ``parent``, if given); attributes that are None are left out."""
+    attrib = {k: v for k, v in attrib.items() if v is not None}
+    return ET.Element(tag, attrib) if parent is None else ET.SubElement(parent, tag, attrib)
+
+
+def _number(value: float) -> str:
+    return repr(float(value))
+
+
+def _unit_name(var) -> str:
+    unit = getattr(var, "unit", None)
+    if not unit and getattr(var, "declaredType", None) is not None:
+        unit = getattr(var.declaredType, "unit", None)
+    return unit or ""
+
+
+def _connector_units(scenario: Scenario, fmus: dict, ports: dict) -> dict:
+    """{(instance, FMU variable): unit name}: the unit the FMU declares, else its contract's SI unit."""
+    units = {}
+    for spec in scenario.fmus:
+        for variable in CONTRACTS.get(spec.contract, {}).values():
+            for element in variable.elements:
+                units[spec.name, _port(ports[spec.name], element).name] = variable.unit
+        for var in fmus[spec.name].md.modelVariables:
+            if _unit_name(var):
+                units[spec.name, var.name] = _unit_name(var)
+    return units
+
+
+def _unit_definitions(fmus: dict, used: set) -> dict:
+    """{unit name: {BaseUnit attribute: text}} for every unit a connector uses."""
+    defs = {}
+    for fmu in fmus.values():
+        for unit in getattr(fmu.md, "unitDefinitions", None) or []:
+            if unit.name in used and unit.name not in defs and unit.baseUnit is not None:
+                base = unit.baseUnit
+                attrs = {k: str(getattr(base, k)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+                         if getattr(base, k, 0)}
+                attrs.update(factor=_number(base.factor), offset=_number(base.offset))
+                defs[unit.name] = attrs
+    for name in sorted(used - set(defs)):
+        if name in SI_UNITS:
+            defs[name] = {k: str(v) for k, v in SI_UNITS[name].items()}
+    return defs
+
+
+def _ssd(scenario: Scenario, fmus: dict, ports: dict, components, connections) -> ET.Element:
+    root = _el(None, "ssd:SystemStructureDescription", **{f"xmlns:{k}": v for k, v in NAMESPACES.items()},
+               name=Path(scenario.source).stem, version="1.0")
+    system = _el(root, "ssd:System", name=Path(scenario.source).stem,
+                 description=f"exported by delta-cosim from {Path(scenario.source).name}")
+    elements = _el(system, "ssd:Elements")
+    units = _connector_units(scenario, fmus, ports)
+    inputs = {(ib, y) for _, _, ib, y, _ in connections}
+    used = set()
+    for comp in components:
+        fmu = fmus[comp.name]
+        element = _el(elements, "ssd:Component", name=comp.name, source=comp.source,
+                      type="application/x-fmu-sharedlibrary")
+        connectors = _el(element, "ssd:Connectors")
+        for var in fmu.md.modelVariables:
+            if var.causality == "output" or (var.causality == "input" and (comp.name, var.name) in inputs):
+                unit = units.get((comp.name, var.name)) if var.type == "Real" else None
+                used.add(unit)
+                _el(_el(connectors, "ssd:Connector", name=var.name, kind=var.causality), f"ssc:{var.type}", unit=unit)
+        if comp.values:
+            _el(_el(element, "ssd:ParameterBindings"), "ssd:ParameterBinding",
+                type="application/x-ssp-parameter-set", source=_ssv_name(comp.name))
+        hint = _el(_el(element, "ssd:Annotations"), "ssc:Annotation", type=OSP)
+        _el(hint, "osp:StepSizeHint", value=_number(comp.step))
+    wires = _el(system, "ssd:Connections")
+    for a, x, b, y, transform in connections:
+        wire = _el(wires, "ssd:Connection", startElement=a, startConnector=x, endElement=b, endConnector=y)
+        if transform is not None:
+            _el(wire, "ssc:LinearTransformation", factor=_number(transform[0]), offset=_number(transform[1]))
+    used.discard(None)
+    defined = _unit_definitions(fmus, used)
+    if defined:
+        table = _el(root, "ssd:Units")
+        for name, attrs in defined.items():
+            _el(_el(table, "ssc:Unit", name=name), "ssc:BaseUnit", **attrs)
+    experiment = _el(root, "ssd:DefaultExperiment", startTime=_number(scenario.start_time),
+                     stopTime=_number(scenario.stop_time))
+    algorithm = _el(_el(_el(experiment, "ssd:Annotations"), "ssc:Annotation", type=OSP), "osp:Algorithm")
+    _el(algorithm, "osp:FixedStepAlgorithm", baseStepSize=_number(scenario.step_size))
+    return root
+
+
+def _ssv(name: str, values: dict) -> ET.Element:
+    """An SSV parameter set: {name: (type, value)}."""
+    root = _el(None, "ssv:ParameterSet", **{"xmlns:ssv": NAMESPACES["ssv"]}, version="1.0", name=name)
+    parameters = _el(root, "ssv:Parameters")
+    for key, (kind, value) in values.items():
+        text = _number(value) if kind == "Real" else ("true" if value else "false") if kind == "Boolean" \
+            else str(value)
+        _el(_el(parameters, "ssv:Parameter", name=key), f"ssv:{kind}", value=text)
+    return root
+
+
+def _fmpy_values(fmus: dict, components) -> dict:
+    """{"instance.variable": (type, value)} for fmpy's ``parameter_set=``. fmpy 0.3.32 cannot set a String
+    ("Unsupported type") and sets every Boolean to true: those equal to the FMU's start value change
+    nothing and are left out; any other is kept, so that fmpy fails or the limit is listed."""
+    out = {}
+    for comp in components:
+        start = {v.name: v.start for v in fmus[comp.name].md.modelVariables}
+        for key, (kind, value) in comp.values.items():
+            if kind == "String" and start.get(key) == value:
+                continue
+            if kind == "Boolean" and str(start.get(key)).lower() == str(value).lower():
+                continue
+            out[f"{comp.name}.{key}"] = (kind, value)
+    return out
+
+
+def _fmpy_limits(scenario: Scenario, fmus: dict, components, connections) -> tuple:
+    """What fmpy.ssp.simulate_ssp 0.3.32 (fmpy/ssp/simulation.py) cannot do with this archive."""
+    limits = []
+    if any(c[4] is not None for c in connections):
+        limits.append("it applies no LinearTransformation (units and port maps): values cross unconverted")
+    rates = {c.name: c.step for c in components if c.step != scenario.step_size}
+    if rates:
+        limits.append("it runs every FMU at one step, ignoring the StepSizeHint of "
+                      + ", ".join(f"{n} ({s!r} s)" for n, s in rates.items()))
+    for name, (kind, value) in _fmpy_values(fmus, components).items():
+        if kind == "String":
+            limits.append(f"it cannot set the String {name} = {value!r} (it raises 'Unsupported type: String')")
+        elif kind == "Boolean" and not value:
+            limits.append(f"it sets the Boolean {name} to true, not false")
+    names = [c.name for c in components]
+    for a in names:
+        for b in names:
+            if a != b and b.startswith(a):
+                limits.append(f"it gives {a!r} the parameters of {b!r} too (it matches instance names by prefix)")
+    return tuple(limits)
+
+
+def _xml(root: ET.Element) -> bytes:
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def _write(out: Path, members: dict, fmu_files: dict) -> None:
+    """The archive (``members``: name -> bytes; ``fmu_files``: name -> FMU file), whole or not at all."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f"{out.name}.tmp{os.getpid()}")
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            for name, data in members.items():
+                z.writestr(name, data)
+            for name, path in fmu_files.items():
+                z.write(path, name)
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
