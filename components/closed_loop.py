@@ -81,9 +81,11 @@ def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, sto
              t0: float = 0.0, substeps: int = 1, delayed: bool = False) -> dict:
     """Run the closed loop from rest at the reference's start, step h = gains.sample_time.
 
-    ``delayed``: the plant integrates [t_k, t_k + h] with the torque of the previous sample
-    (zero before the first), the one sample of computational delay that a Jacobi master
-    gives (README, the controller's rule); otherwise with tau_k (Gauss-Seidel).
+    ``delayed``: the plant integrates [t_k, t_k + h] with the torque of the previous sample,
+    the one sample of computational delay that a Jacobi master gives (README, the
+    controller's rule), and its first step with the first sample's torque (which such a
+    master reads from the controller during initialisation); otherwise with tau_k
+    (Gauss-Seidel).
     Returns arrays keyed ``time`` (s), ``theta_ref``, ``theta`` (rad), ``omega`` (rad/s),
     ``tau`` (N*m, the controller's output), with n + 1 rows for n = round((stop_time - t0) / h) steps.
     """
@@ -93,7 +95,7 @@ def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, sto
     theta = list(reference(t0).theta)
     omega = [0.0, 0.0, 0.0]
     state = PIDState()
-    applied = (0.0, 0.0, 0.0)
+    applied = None
     out = {k: np.empty((n + 1, 3)) for k in ("theta_ref", "theta", "omega", "tau")}
     out["time"] = t0 + h * np.arange(n + 1)
     for k in range(n + 1):
@@ -103,6 +105,6 @@ def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, sto
         out["theta_ref"][k], out["theta"][k], out["omega"][k], out["tau"][k] = ref.theta, theta, omega, tau
         if k < n:
             state = next_state
-            theta, omega = model.rk4_step(theta, omega, applied if delayed else tau, h, substeps)
+            theta, omega = model.rk4_step(theta, omega, (applied or tau) if delayed else tau, h, substeps)
             applied = tau
     return out

@@ -30,7 +30,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from components.kinematics import inverse_kinematics
+from components.kinematics import forward_kinematics, inverse_kinematics
 from components.parameters import RobotParameters
 from delta_fmi_support import check_finite, fail, finish_model_description
 from delta_multibody_model import DeltaMultibodyModel
@@ -158,6 +158,18 @@ class DeltaMultibody(Fmi2Slave):
     # -- lifecycle ---------------------------------------------------------------------------------
     def setup_experiment(self, start_time, *args):
         self._t0 = float(start_time)
+
+    def get_real(self, vrs):
+        """In initialisation mode the outputs are calculated from the parameters (FMI 2.0: initial =
+        calculated): the initial angles and rates, and the platform position there (our FK)."""
+        if self._model is None:
+            self.phi[:], self.phi_dot[:] = self.phi_start, self.phi_dot_start
+            try:
+                self.tcp[:] = [float(v) * 1e3 for v in forward_kinematics(RobotParameters(),
+                                                                          [v * _DEG for v in self.phi_start])]
+            except Exception:
+                pass            # a pose that cannot be assembled: exit_initialization_mode says so
+        return super().get_real(vrs)
 
     def exit_initialization_mode(self):
         try:

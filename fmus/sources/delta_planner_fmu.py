@@ -80,11 +80,31 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
     def setup_experiment(self, start_time, *args):
         self._time = float(start_time)
 
+    def _settings(self) -> PlannerSettings:
+        return PlannerSettings(robot=robot_parameters(self), **{n: getattr(self, n) for n in _SETTINGS},
+                               **{n: tuple(getattr(self, n)) for n in LIMIT_FIELDS})
+
+    def get_real(self, vrs):
+        """In initialisation mode the outputs are calculated from the parameters as they are then (FMI 2.0:
+        initial = calculated): a master that reads them before initialisation ends gets the plan's first
+        point, not zeros. A plan that cannot be made yet leaves the start values; exit says why."""
+        if self._reference is None:
+            try:
+                self._preview()
+            except Exception:
+                pass
+        return super().get_real(vrs)
+
+    def _preview(self):
+        settings = self._settings()
+        if settings != getattr(self, "_previewed", None):
+            reference, self._report = settings.plan_with_report(self._time)
+            self._previewed = settings
+            self._publish_from(reference, self._time)
+
     def exit_initialization_mode(self):
         try:
-            settings = PlannerSettings(robot=robot_parameters(self), **{n: getattr(self, n) for n in _SETTINGS},
-                                       **{n: tuple(getattr(self, n)) for n in LIMIT_FIELDS})
-            self._reference, self._report = settings.plan_with_report(self._time)
+            self._reference, self._report = self._settings().plan_with_report(self._time)
             if self._report.peaks is not None:
                 self.log(f"DeltaPlanner '{self.instance_name}': plan peaks (time, segment):\n"
                          f"{self._report.peaks.summary()}")
@@ -93,7 +113,10 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
             fail(self, "could not plan", exc, self._time)
 
     def _publish(self, t):
-        ref = self._reference(t)
+        self._publish_from(self._reference, t)
+
+    def _publish_from(self, reference, t):
+        ref = reference(t)
         self.theta_ref[:] = ref.theta.tolist()
         self.omega_ref[:] = ref.omega.tolist()
         self.alpha_ref[:] = ref.alpha.tolist()

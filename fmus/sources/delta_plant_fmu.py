@@ -45,6 +45,17 @@ class DeltaPlant(BlockReals, Fmi2Slave):
     def setup_experiment(self, start_time, *args):
         self._time = float(start_time)
 
+    def get_real(self, vrs):
+        """In initialisation mode the outputs are calculated from the parameters (FMI 2.0: initial =
+        calculated): the initial state theta0, omega0 and the platform position there."""
+        if self._model is None:
+            self.theta[:], self.omega[:] = self.theta0, self.omega0
+            try:
+                self.x, self.y, self.z = ScalarModel(robot_parameters(self)).position(self.theta0)
+            except Exception:
+                pass            # a pose that cannot be assembled: exit_initialization_mode says so
+        return super().get_real(vrs)
+
     def exit_initialization_mode(self):
         try:
             if not (isinstance(self.substeps, int) and self.substeps >= 1):

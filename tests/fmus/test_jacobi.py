@@ -90,3 +90,21 @@ def test_one_sample_of_delay_takes_w_h_of_phase_at_the_same_crossover():
         lost = math.degrees(loop.sampled_crossover_rad_s * H)
         assert loop.delayed_phase_margin_deg == pytest.approx(loop.sampled_phase_margin_deg - lost, abs=1e-6)
         assert 1.0 < loop.delayed_gain_margin < loop.sampled_gain_margin
+
+
+def test_outputs_are_calculated_in_initialisation_mode(fmu_paths):
+    """A master that reads before initialisation ends (libcosim iterates there) gets the plan's first point
+    and the plant's initial pose, not start values of zero (FMI 2.0: initial = calculated)."""
+    first = PlannerSettings(speed=0.05).plan()(0.0)
+    with Fmu(fmu_paths["DeltaPlanner"], "planner") as planner, Fmu(fmu_paths["DeltaPlant"], "plant") as plant:
+        planner.instantiate(0.0)
+        planner.set("speed", 0.05)
+        np.testing.assert_array_equal(planner.get_reals(planner.refs(V3("theta_ref"))), first.theta)
+        assert planner.get("plan_duration") == pytest.approx(PlannerSettings(speed=0.05).plan().cartesian.t_end)
+        plant.instantiate(0.0)
+        for name, value in zip(V3("theta0"), first.theta):
+            plant.set(name, float(value))
+        np.testing.assert_array_equal(plant.get_reals(plant.refs(V3("theta"))), first.theta)
+        np.testing.assert_allclose([plant.get(a) for a in "xyz"], first.position, atol=1e-12)
+        planner.exit_initialization()
+        plant.exit_initialization()

@@ -265,11 +265,10 @@ def test_multibody_in_libcosim_diverges_where_the_analysis_says_and_a_stable_var
     np.testing.assert_array_equal(phi[odd + 1], phi[odd])
     np.testing.assert_allclose(theta_in[odd], phi[odd - 2] * math.pi / 180, rtol=1e-14)
     np.testing.assert_allclose(torque_in[odd], tau[odd - 2] * 1e3, rtol=1e-14)
-    # against our Gauss-Seidel master, within the controller's 5 % once the start is past: libcosim's first
-    # plant step takes the torque the PID computed during initialisation mode (see the report)
-    skip = round(0.25 / H)
-    theirs = _peak(s[skip:, :3], s[skip:, 3:6] * math.pi / 180)
-    gauss_seidel = _peak(ours.vector("planner.theta_ref")[skip + 1:], ours.vector("plant.theta")[skip + 1:])
+    # against our Gauss-Seidel master, within the controller's 5 %, the whole run: libcosim's first plant
+    # step takes the torque the PID computed during initialisation mode, from outputs our FMUs calculate there
+    theirs = _peak(s[:, :3], s[:, 3:6] * math.pi / 180)
+    gauss_seidel = _peak(ours.vector("planner.theta_ref")[1:], ours.vector("plant.theta")[1:])
     np.testing.assert_allclose(theirs, gauss_seidel, rtol=0.05)
 
 
