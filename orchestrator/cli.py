@@ -93,8 +93,12 @@ def _every(scenario, output_interval) -> int:
     return every
 
 
-def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True):
-    """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots."""
+def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None):
+    """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
+
+    ``realtime``: a real-time factor to pace the run at (None: as fast as it goes)."""
+    from .realtime import Pacer
+
     from .plots import PlotData, run_plots
 
     every = _every(scenario, output_interval)
@@ -105,13 +109,16 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     metrics = MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints)
     plot_data = PlotData(scenario.metrics, scenario.step_size)
     observers = [CsvWriter(out_dir / "results.csv", every, background=True), metrics, plot_data]
+    pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
     try:
-        results = run(scenario, paths, Progress(label), observers=observers)
+        results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer)
     except CosimError as exc:
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
         write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")
         raise
     summary = metrics.result(results.wall_time_s, results.calculated)
+    if pacer is not None:
+        summary["realtime"] = pacer.report()
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
     if plots:
         run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
@@ -164,7 +171,12 @@ def cmd_run(args):
     scenario = _prepare(args, args.mode)
     paths = _fmu_paths(args.fmu_dir, scenario)
     out = Path(args.out)
-    metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval)
+    if args.realtime_factor is not None and not args.realtime:
+        raise ScenarioError("--realtime-factor needs --realtime")
+    factor = (1.0 if args.realtime_factor is None else args.realtime_factor) if args.realtime else None
+    if factor is not None and not factor > 0.0:
+        raise ScenarioError(f"--realtime-factor {factor!r} must be a number > 0")
+    metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval, realtime=factor)
     print(_summary(metrics, out))
 
 
@@ -339,6 +351,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
         if name == "run":
             p.add_argument("--mode", choices=("cartesian", "combined"), help="planner mode (overrides the scenario)")
+            p.add_argument("--realtime", action="store_true",
+                           help="pace communication points to the wall clock (hardware in the loop); metrics.json "
+                                "then reports missed deadlines and lateness under 'realtime'")
+            p.add_argument("--realtime-factor", type=float, metavar="F",
+                           help="with --realtime: simulated seconds per wall-clock second (default 1; 2 is twice "
+                                "as fast)")
         p.add_argument("--plant", help="a plant FMU that meets the plant contract, in place of ours")
         p.add_argument("--plant-interface", choices=("co_simulation", "model_exchange"),
                        help="the plant FMU's interface to use (default: co-simulation if it has it); the "

@@ -223,12 +223,13 @@ def _exchange(members, row: list, t: float, k: int) -> None:
                 row[m.offset:m.end] = values
 
 
-def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None) -> Results:
+def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None, pacer=None) -> Results:
     """Run the scenario. ``fmu_paths`` maps built-in FMU names to files.
 
     ``observers`` receive the rows (:mod:`orchestrator.recording`); by default they are
     kept in memory and returned in the :class:`Results`. ``instrument(fmu)``, if given,
-    wraps each loaded FMU (e.g. :class:`orchestrator.timing.TimedFmu`).
+    wraps each loaded FMU (e.g. :class:`orchestrator.timing.TimedFmu`). ``pacer(k)``, if given, is
+    called at the top of each communication point (e.g. :class:`orchestrator.realtime.Pacer`).
 
     Raises ScenarioError before any FMU is instantiated for wiring problems,
     InitialisationError when an FMU refuses its parameters or fails to initialise
@@ -238,7 +239,7 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     """
     fmus, holder = {}, InterruptHolder()
     try:
-        results = _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument)
+        results = _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer)
     except CosimError as exc:
         exc.teardown = {name: fmu.closed_as for name, fmu in fmus.items()}
         exc.interrupted = exc.interrupted or holder.received
@@ -254,7 +255,7 @@ def _kept(recorder) -> str:
     return f"rows up to t = {recorder.last_time!r} s are kept"
 
 
-def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> Results:
+def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer) -> Results:
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     memory = MemoryObserver() if observers is None else None
     recorder = Recorder([memory] if memory is not None else observers)
@@ -302,6 +303,8 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument) -> 
         try:
             for k in range(n + 1):
                 t = t0 + k * h
+                if pacer is not None:
+                    pacer(k)
                 _exchange(members, row, t, k)
                 recorder.add(k, t, row)
                 if k < n:
