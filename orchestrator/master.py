@@ -173,8 +173,32 @@ def _initialise(scenario: Scenario, fmus: dict, members, initial, steps: dict) -
             if ib == m.fmu.name:
                 m.fmu.set(y, fmus[ia].get(x))
         m.fmu.exit_initialization()
-        m.read = m.fmu.real_reader(m.output_names)
+        m.read = _output_reader(m.fmu, m.output_names)
         m.write = m.fmu.real_writer(m.input_names) if m.input_names else None
+
+
+def _output_reader(fmu, names):
+    """() -> the outputs ``names`` as floats: Reals through the FMU's fast reader, other numbers (Integer,
+    Boolean) one by one through their own getter. FMI 2.0 counts value references per type, so
+    fmi2GetReal on an Integer's reference would read some Real instead."""
+    kinds = [fmu.variable(n).type for n in names]
+    reals = [i for i, k in enumerate(kinds) if k in ("Real", "Float64")]
+    if len(reals) == len(names):
+        return fmu.real_reader(names)
+    for name, kind in zip(names, kinds):
+        if kind == "String":
+            raise ScenarioError(f"FMU '{fmu.name}': output {name} is a String, which the master cannot record")
+    others = [(i, n) for i, (n, k) in enumerate(zip(names, kinds)) if k not in ("Real", "Float64")]
+    read_reals = fmu.real_reader([names[i] for i in reals]) if reals else list
+
+    def read():
+        row = [0.0] * len(names)
+        for i, value in zip(reals, read_reals()):
+            row[i] = value
+        for i, name in others:
+            row[i] = float(fmu.get(name))
+        return row
+    return read
 
 
 def _not_finite(m, values, t: float) -> None:
