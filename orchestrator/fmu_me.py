@@ -3,18 +3,24 @@
 The importer's part of FMI 2.0 (section 3.1), over each communication step [t, t + h]:
 
 * its inputs are set at t and held (zero-order hold, as for a co-simulation FMU), so
-  the integrator is restarted at t;
+  the integrator is restarted at t when they changed (or anything else was set);
+  otherwise it goes on: a restart begins again at first order with a small step, and
+  restarting at every communication point adds that start-up error each time (on the
+  bouncing ball of tests/fmus, 1 ms steps, tolerance 1e-8: 5e-5 m after 2 s, against
+  3e-7 m without);
 * SUNDIALS CVode (BDF, the solver fmpy ships, ``fmpy.sundials``) integrates the
   continuous states with relative tolerance ``tolerance`` (absolute: the nominals
   times it), the FMU told the same tolerance in fmi2SetupExperiment;
-* a time event (``nextEventTime``) ends an integration interval at that time; a
+* a time event (``nextEventTime``) ends an integration interval at that time (the FMU is
+  told that very time, also when the step's end t + h is only within rounding of it); a
   state event (a sign change of an event indicator, found by CVode's root finding)
   at the root; a step event when fmi2CompletedIntegratorStep asks for one; at each,
   the FMU goes to event mode, its discrete states are updated until it needs no more
   (fmi2NewDiscreteStates), and back to continuous-time mode, and the integrator is
   restarted;
 * a request to terminate, or a failing integration, is an :class:`FmuError` naming
-  the FMU, the time and the solver's message.
+  the FMU, the time and the solver's message, or the FMI call that failed inside the
+  solver's callbacks (fmpy's own callbacks would swallow it: :func:`_solver`).
 """
 from __future__ import annotations
 
@@ -22,7 +28,7 @@ import math
 
 from fmpy.fmi2 import FMU2Model
 
-from .fmu import Fmu, FmuError
+from .fmu import _FATAL, Fmu, FmuError
 
 DEFAULT_TOLERANCE = 1e-8
 """Relative tolerance of the integration when the scenario gives none."""
@@ -38,6 +44,38 @@ class _HeldInputs:
         return math.inf
 
 
+def _solver(**kw):
+    """fmpy's CVodeSolver, with callbacks that report a failing FMI call to CVode.
+
+    fmpy's right-hand side and root callbacks return 0 whatever happens: an FMI call in them
+    that fails (fmi2GetDerivatives returning fmi2Error, say) raises inside a ctypes callback,
+    where the exception is only printed, and CVode integrates on with a derivative that was
+    never written. Here the first such exception is kept in ``failure`` ((time s, exception))
+    and the callback returns -1, an unrecoverable failure for CVode (CV_RHSFUNC_FAIL,
+    CV_RTFUNC_FAIL), so that the step ends at once.
+    """
+    from fmpy.sundials import CVodeSolver
+
+    class Solver(CVodeSolver):
+        failure = None
+
+        def f(self, t, y, ydot, user_data):
+            try:
+                return CVodeSolver.f(self, t, y, ydot, user_data)
+            except Exception as exc:
+                self.failure = self.failure or (t, exc)
+                return -1
+
+        def g(self, t, y, gout, user_data):
+            try:
+                return CVodeSolver.g(self, t, y, gout, user_data)
+            except Exception as exc:
+                self.failure = self.failure or (t, exc)
+                return -1
+
+    return Solver(**kw)
+
+
 class ModelExchangeFmu(Fmu):
     """A Model Exchange FMU that the master drives with ``do_step`` (see the module docstring)."""
 
@@ -47,6 +85,7 @@ class ModelExchangeFmu(Fmu):
         super().__init__(path, instance_name, logging_on, description)
         self.tolerance = DEFAULT_TOLERANCE
         self._solver, self._next_event = None, None
+        self._restart, self._solver_time = True, None   # restart CVode at the next step; where it stands, s
 
     def _library(self):
         return FMU2Model(guid=self.md.guid, unzipDirectory=self._folder,
@@ -75,14 +114,12 @@ class ModelExchangeFmu(Fmu):
         self._initialised = True
         self._update_discrete_states()
         self._call("fmi2EnterContinuousTimeMode", self._slave.enterContinuousTimeMode)
-        from fmpy.sundials import CVodeSolver
-
         md, fmu = self.md, self._slave
-        self._solver = CVodeSolver(nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
-                                   get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
-                                   get_dx=fmu.getDerivatives, get_z=fmu.getEventIndicators,
-                                   get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
-                                   input=_HeldInputs(), startTime=self.time, relativeTolerance=self.tolerance)
+        self._solver = _solver(nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
+                               get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
+                               get_dx=fmu.getDerivatives, get_z=fmu.getEventIndicators,
+                               get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
+                               input=_HeldInputs(), startTime=self.time, relativeTolerance=self.tolerance)
 
     def _update_discrete_states(self):
         """Event iteration (fmi2NewDiscreteStates until none is needed); remembers the next time event."""
@@ -94,10 +131,37 @@ class ModelExchangeFmu(Fmu):
                 raise FmuError(self.name, "fmi2NewDiscreteStates", self.time, "the FMU asked to terminate", self.log)
         self._next_event = next_time if defined else None
 
+    # --- anything set from outside may make the derivatives jump: restart the integrator -----------
+    def set(self, name: str, value):
+        self._restart = True
+        super().set(name, value)
+
+    def set_reals(self, refs, values):
+        self._restart = True
+        super().set_reals(refs, values)
+
+    def set_state(self, state):
+        self._restart = True
+        super().set_state(state)
+
+    def real_writer(self, names):
+        """As :meth:`Fmu.real_writer`; new values (not the same ones again) restart the integrator."""
+        write, last = super().real_writer(names), [None]
+
+        def write_held(values):
+            values = list(values)
+            if values != last[0]:
+                self._restart, last[0] = True, values
+            write(values)
+        return write_held
+
     def do_step(self, t: float, h: float):
         """Integrate [t, t + h] with the inputs as they were set at t."""
         self.time, end = t, t + h
-        self._solver.reset(t)                     # the inputs may have jumped at t
+        moved = self._solver_time is None or abs(t - self._solver_time) > 1e-12 * max(1.0, abs(t))
+        if self._restart or moved:    # the inputs jumped at t (or the run did; not the last ulp of t0 + k h)
+            self._solver.reset(t)
+            self._restart = False
         time = t
         while end - time > 1e-12 * max(1.0, abs(end)):
             target = end
@@ -106,7 +170,13 @@ class ModelExchangeFmu(Fmu):
             try:
                 state_event, _, time = self._solver.step(time, target)
             except Exception as exc:
+                if self._solver.failure is not None:    # an FMI call in a callback failed: name it
+                    time, exc = self._solver.failure
+                    self._fatal = self._fatal or getattr(exc, "status", None) == _FATAL
                 raise FmuError(self.name, "CVode integration", time, " ".join(str(exc).split()), self.log) from None
+            time_event = self._next_event is not None and abs(time - self._next_event) <= 1e-12 * max(1.0, abs(time))
+            if time_event:   # at nextEventTime itself (FMI 2.0), not the ulp short of it that t + h may round to
+                time = self._next_event
             self.time = time
             self._call("fmi2SetTime", self._slave.setTime, time)
             step_event, terminate = False, False
@@ -114,10 +184,9 @@ class ModelExchangeFmu(Fmu):
                 step_event, terminate = self._call("fmi2CompletedIntegratorStep", self._slave.completedIntegratorStep)
             if terminate:
                 raise FmuError(self.name, "fmi2CompletedIntegratorStep", time, "the FMU asked to terminate", self.log)
-            time_event = self._next_event is not None and abs(time - self._next_event) <= 1e-12 * max(1.0, abs(time))
             if state_event or time_event or step_event:
                 self._call("fmi2EnterEventMode", self._slave.enterEventMode)
                 self._update_discrete_states()
                 self._call("fmi2EnterContinuousTimeMode", self._slave.enterContinuousTimeMode)
                 self._solver.reset(time)
-        self.time = end
+        self.time = self._solver_time = end
