@@ -7,12 +7,12 @@ import sys
 import time
 from pathlib import Path
 
-from .fmu import FmuFileError
-from .master import CosimError, run
-from .metrics import PAPER_REDUCTION_PERCENT, MetricsObserver, reduction_percent
+from .errors import CosimError, FmuFileError, ScenarioError
 from .process import leave, write_file
-from .recording import CsvWriter
-from .scenario import ScenarioError, load_scenario
+from .scenario import load_scenario
+
+# numpy, fmpy and the master are imported by the commands that need them, not here: an
+# interrupt while they load is then an interrupt of the command (exit status 130)
 
 
 class Progress:
@@ -97,7 +97,10 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
 
     ``realtime``: a real-time factor to pace the run at (None: as fast as it goes)."""
+    from .master import run
+    from .metrics import MetricsObserver
     from .realtime import Pacer
+    from .recording import CsvWriter
 
     from .plots import PlotData, run_plots
 
@@ -181,6 +184,7 @@ def cmd_run(args):
 
 
 def cmd_compare(args):
+    from .metrics import PAPER_REDUCTION_PERCENT, reduction_percent
     from .plots import comparison_plots
 
     out = Path(args.out)
@@ -200,6 +204,8 @@ def cmd_compare(args):
 
 
 def _comparison_table(metrics, reduction) -> str:
+    from .metrics import PAPER_REDUCTION_PERCENT
+
     keys = [("peak_tracking_error_rad", "peak tracking error", "mrad", 1e3),
             ("rms_tracking_error_rad", "RMS tracking error", "mrad", 1e3),
             ("peak_torque_Nm", "peak torque", "N*m", 1.0), ("rms_torque_Nm", "RMS torque", "N*m", 1.0),

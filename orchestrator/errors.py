@@ -1,5 +1,33 @@
-"""The error that stops a run before it starts (command line: exit status 2)."""
+"""The errors a run ends with, each mapped to an exit status by the command line.
+
+Light on purpose (no numpy, no fmpy): the command line imports it first, so that even an
+interrupt while the heavy modules load is answered properly.
+"""
+from pathlib import Path
 
 
 class ScenarioError(ValueError):
-    """A scenario, an argument or an FMU's fit to its role is wrong; the message names the key and the value."""
+    """A scenario, an argument or an FMU's fit to its role is wrong; the message names the key and the value.
+    Exit status 2: the run did not start."""
+
+
+class InitialisationError(ScenarioError):
+    """An FMU refused its parameters or failed to initialise: the run did not start (exit status 2)."""
+
+
+class FmuFileError(ValueError):
+    """An FMU file cannot be used; the message is one line naming the file and the reason (exit status 2)."""
+
+    def __init__(self, path, reason: str):
+        super().__init__(f"{path}: {reason}")
+        self.path, self.reason = Path(path), reason
+
+
+class CosimError(RuntimeError):
+    """The run stopped early; ``results`` holds what was recorded up to then (exit status 1, or 130
+    when ``interrupted``: the user pressed Ctrl-C). ``teardown``: what became of each FMU instance
+    (``Fmu.closed_as``), filled in once they are closed."""
+
+    def __init__(self, message: str, results, interrupted: bool = False):
+        super().__init__(message)
+        self.results, self.interrupted, self.teardown = results, interrupted, {}

@@ -20,6 +20,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
+from .errors import FmuFileError  # noqa: F401  (raised here; importable from here)
 from .policy import policy_for
 from .process import needs_hard_exit, remove_folder, temporary_folder
 
@@ -29,14 +30,6 @@ _FATAL = 4
 
 def _raise_status(function: str, status: int):
     raise FMICallException(function, status)
-
-
-class FmuFileError(ValueError):
-    """An FMU file cannot be used; the message is one line naming the file and the reason."""
-
-    def __init__(self, path, reason: str):
-        super().__init__(f"{path}: {reason}")
-        self.path, self.reason = Path(path), reason
 
 
 class FmuError(RuntimeError):

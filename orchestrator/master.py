@@ -32,6 +32,7 @@ import numpy as np
 from components.stepping import same_step, whole_steps
 
 from .contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
+from .errors import CosimError, InitialisationError
 from .fmu import FmuError, FmuFileError, open_fmu
 from .ports import resolve
 from .process import InterruptHolder
@@ -39,23 +40,7 @@ from .recording import MemoryObserver, Recorder, Results
 from .scenario import Scenario, ScenarioError
 
 
-class InitialisationError(ScenarioError):
-    """An FMU refused its parameters or failed to initialise: the run did not start."""
-
-
-class CosimError(RuntimeError):
-    """The run stopped early; ``results`` holds what was recorded up to then.
-
-    ``interrupted``: the user interrupted it (Ctrl-C). ``teardown``: what became of each
-    FMU instance (``Fmu.closed_as``), filled in once they are closed.
-    """
-
-    def __init__(self, message: str, results: "Results", interrupted: bool = False):
-        super().__init__(message)
-        self.results, self.interrupted, self.teardown = results, interrupted, {}
-
-
-def _expand(fmu: Fmu, name: str) -> list:
+def _expand(fmu, name: str) -> list:
     if name in fmu.variables:
         return [name]
     elements, i = [], 1
@@ -110,7 +95,7 @@ def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
 class _Member:
     """One FMU in the loop: where its inputs come from and where its outputs go in the row."""
 
-    fmu: Fmu
+    fmu: object                  #: the loaded FMU (through its port maps)
     input_names: list            #: its connected inputs
     sources: list                #: row position of the source of each input
     output_names: list           #: all its outputs, recorded
