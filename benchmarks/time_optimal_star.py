@@ -4,8 +4,11 @@ The star (paper-notes.md: v = 0.08 m/s, a = 1 m/s^2, 10 samples per segment, the
 combined method) takes 9.88 s of the paper's 10 s run. Stated limits per joint
 (defaults below): 2 rad/s, 20 rad/s^2, 1.2 N*m; the star's holding torque is
 0.47-0.84 N*m, so 1.2 N*m leaves about 0.4 N*m for accelerating. Prints how each
-figure is measured. Needs toppra. Run: python benchmarks/time_optimal_star.py
-[--velocity W] [--acceleration A] [--torque T] [--payload KG]
+figure is measured; then runs the time-optimal star through the co-simulation (three
+FMUs, our master, 0.5 ms, the paper's PID) and prints its tracking error and peak
+torque; with --plot, draws the joint velocity and acceleration against their limits.
+Needs toppra. Run: python benchmarks/time_optimal_star.py [--velocity W]
+[--acceleration A] [--torque T] [--payload KG] [--plot docs/img/time_optimal.png]
 """
 import argparse
 import sys
@@ -27,6 +30,8 @@ def main():
     ap.add_argument("--acceleration", type=float, default=20.0, help="rad/s^2 per joint")
     ap.add_argument("--torque", type=float, default=1.2, help="N*m per joint")
     ap.add_argument("--payload", type=float, default=0.0, help="kg")
+    ap.add_argument("--plot", help="PNG file for the velocity and acceleration profiles against their limits")
+    ap.add_argument("--fmu-dir", default="build/fmus")
     args = ap.parse_args()
     params = RobotParameters(payload=args.payload)
     limits = JointLimits(args.velocity, args.acceleration, max_torque=args.torque)
@@ -78,6 +83,55 @@ def main():
     per_joint = (time.perf_counter() - t0) / n
     print(f"    evaluate(t): {per_call * 1e6:.2f} us per call over {n} calls (JointPlan.evaluate: "
           f"{per_joint * 1e6:.2f} us), wall clock on this machine")
+    cosimulate(args, cycle)
+    if args.plot:
+        plot(args, plan, t, omega, alpha)
+
+
+def cosimulate(args, cycle):
+    """The time-optimal star through the co-simulation: the planner FMU plans it itself."""
+    from fmus.build import ensure_fmus
+    from orchestrator.master import run
+    from orchestrator.metrics import compute_metrics
+    from orchestrator.scenario import load_scenario
+
+    limits = {f"{name}[{j}]": value for name, value in (("max_velocity", args.velocity),
+                                                        ("max_acceleration", args.acceleration),
+                                                        ("max_torque", args.torque)) for j in (1, 2, 3)}
+    for feedforward in ("hold", "inverse_dynamics"):
+        scenario = load_scenario().with_parameters("planner", timing="time_optimal", feedforward=feedforward,
+                                                   **limits).with_parameters("plant", payload=args.payload)
+        scenario = scenario.with_parameters("planner", payload=args.payload).with_times(stop_time=3.0)
+        res = run(scenario, ensure_fmus(args.fmu_dir))
+        m = compute_metrics(res, scenario.metrics)
+        f = lambda v, s=1.0: " / ".join(f"{x * s:.3g}" for x in v)  # noqa: E731
+        print(f"[co-simulation, feedforward {feedforward}] 3 s at 0.5 ms, plan {m['plan_duration_s']:.4f} s "
+              f"(the FMU's own plan; {cycle:.4f} s here): peak tracking error {f(m['peak_tracking_error_rad'], 1e3)}"
+              f" mrad, peak torque {f(m['peak_torque_Nm'])} N*m, peak torque rate "
+              f"{f(m['peak_torque_rate_Nm_per_s'])} N*m/s")
+
+
+def plot(args, plan, t, omega, alpha):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for ax, data, limit, label in ((axes[0], omega, args.velocity, "omega [rad/s]"),
+                                   (axes[1], alpha, args.acceleration, "alpha [rad/s^2]")):
+        for j in range(3):
+            ax.plot(t, data[:, j], lw=0.8, label=f"joint {j + 1}")
+        for sign in (1, -1):
+            ax.axhline(sign * limit, color="k", lw=0.8, ls="--")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=3)
+    axes[0].set_title(f"Time-optimal star: {plan.t_end - plan.t_start:.3f} s (limits dashed; torque "
+                      f"{args.torque} N*m)")
+    axes[-1].set_xlabel("t [s]")
+    fig.savefig(args.plot, dpi=110, bbox_inches="tight")
+    print(f"wrote {args.plot}")
 
 
 if __name__ == "__main__":

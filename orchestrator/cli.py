@@ -409,8 +409,9 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """Console-script entry: run, then leave without native teardown (:func:`orchestrator.process.leave`)."""
-    leave(main())
+    """Console-script entry: run, then leave (:func:`orchestrator.process.leave`; hard after an interrupt)."""
+    code = main()
+    leave(code, hard=code == 130)
 
 
 if __name__ == "__main__":

@@ -105,10 +105,13 @@ def write_file(path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def leave(code: int) -> None:
-    """Exit with ``code``: normally, or, when :func:`needs_hard_exit`, at once after removing our
-    temporary folders and flushing the standard streams, without native teardown."""
-    if not needs_hard_exit():
+def leave(code: int, hard: bool = False) -> None:
+    """Exit with ``code``: normally, or, when :func:`needs_hard_exit` or ``hard``, at once after removing
+    our temporary folders and flushing the standard streams, without native teardown.
+
+    The command line leaves hard after an interrupt: Ctrl-C may have landed while a module was being
+    imported, and a process left that way has been seen to kill itself with SIGINT while it finalises."""
+    if not (hard or needs_hard_exit()):
         sys.exit(code)
     remove_all_folders()
     for stream in (sys.stdout, sys.stderr):

@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 H = 5e-4
-OUTCOMES = ("finished before the interrupt", "before the run started", "between FMU calls",
-            "inside an FMU call", "after the run, while writing results")
+OUTCOMES = ("finished before the interrupt", "in Python's own start-up", "before the run started",
+            "between FMU calls", "inside an FMU call", "after the run, while writing results")
 
 
 def _rows(path):
@@ -37,16 +37,18 @@ def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0, in_
     csv, error = out_dir / "results.csv", out_dir / "error.txt"
     if proc.returncode == 0:
         return OUTCOMES[0]
+    if proc.returncode == -signal.SIGINT and "delta-cosim" not in err and not out_dir.exists():
+        return OUTCOMES[1]     # the interpreter's default answer, before any of our code ran
     assert proc.returncode == 130, f"exit status {proc.returncode} after a Ctrl-C at {delay:.3f} s:\n{err[-2000:]}"
     if not csv.exists():
-        return OUTCOMES[1]
+        return OUTCOMES[2]
     header, times = _rows(csv)
     assert header[0] == "time" and len(header) > 10
     steps = [round(t / H) for t in times]
     assert steps == list(range(len(steps))), "rows are missing or out of order"
     if not error.exists():   # the run had finished: every row is there
         assert len(times) == round(stop_time / H) + 1, len(times)
-        return OUTCOMES[4]
+        return OUTCOMES[5]
     text = error.read_text()
     at = float(text.split("at t = ")[1].split(" s")[0])
     kept = float(text.split("rows up to t = ")[1].split(" s")[0])
@@ -56,8 +58,8 @@ def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0, in_
     if "inside FMU '" in text:
         inside = text.split("inside FMU '")[1].split("'")[0]
         assert fates.pop(inside) == "left allocated after fmi2Fatal", fates
-        outcome = OUTCOMES[3]
+        outcome = OUTCOMES[4]
     else:
-        outcome = OUTCOMES[2]
+        outcome = OUTCOMES[3]
     assert set(fates.values()) == {"terminated and freed"}, fates
     return outcome
