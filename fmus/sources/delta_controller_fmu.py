@@ -23,7 +23,7 @@ from pythonfmu.enums import Fmi2Status
 from components.pid import PIDGains, PIDState, pid_step
 from components.stepping import same_step
 from delta_fmi_support import (BlockReals, check_finite, fail, finish_model_description, register_parameter,
-                               register_vector)
+                               register_vector, tidy_sys_path)
 
 
 _INPUT_NAMES = [f"{n}[{j}]" for n in ("theta_ref", "theta", "tau_ff") for j in (1, 2, 3)]
@@ -35,6 +35,7 @@ class DeltaController(BlockReals, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        tidy_sys_path()
         defaults = PIDGains()
         self.Kp, self.Ki, self.Kd = list(defaults.Kp), list(defaults.Ki), list(defaults.Kd)
         register_vector(self, "Kp", Fmi2Causality.parameter, "proportional gain of joint", "N*m/rad")

@@ -8,6 +8,7 @@ output dependencies), checks that turn bad input into a logged FMI error, and
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import fields
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real, String
@@ -24,6 +25,15 @@ _ROBOT_UNITS = {
     "g": ("gravitational acceleration along -Z", "m/s^2"),
     "passive_link_split": ("lumping of a passive link: 'paper' (2/3 at the elbow) or 'uniform_rod' (1/2)", ""),
 }
+
+
+def tidy_sys_path() -> None:
+    """Drop repeated entries of sys.path, keeping the first of each (which is what imports use).
+
+    pythonfmu 0.7 appends the FMU's resources folder to sys.path on every instantiation: over
+    100 instantiations in one process, 100 copies. Our slaves call this when they are made.
+    """
+    sys.path[:] = list(dict.fromkeys(sys.path))
 
 
 class BlockReals:

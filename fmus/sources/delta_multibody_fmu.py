@@ -32,7 +32,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from components.kinematics import forward_kinematics, inverse_kinematics
 from components.parameters import RobotParameters
-from delta_fmi_support import check_finite, fail, finish_model_description
+from delta_fmi_support import check_finite, fail, finish_model_description, tidy_sys_path
 from delta_multibody_model import DeltaMultibodyModel
 
 COMMUNICATION_STEP = 1e-3   #: s, the only doStep size accepted
@@ -67,6 +67,7 @@ class DeltaMultibody(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        tidy_sys_path()
         self._units = {}                      # variable name -> declared type
         start = inverse_kinematics(RobotParameters(), [0.0, 0.0, -0.45])
         self.phi_start = [float(v) / _DEG for v in start]

@@ -8,7 +8,7 @@ from pythonfmu.enums import Fmi2Initial
 
 from components.planner import LIMIT_FIELDS, PlannerSettings
 from delta_fmi_support import (BlockReals, fail, finish_model_description, register_output, register_parameter,
-                               register_robot_parameters, register_vector, robot_parameters)
+                               register_robot_parameters, register_vector, robot_parameters, tidy_sys_path)
 
 #: the planner's own settings (not the robot's), FMU parameter name -> description
 _SETTINGS = {
@@ -45,6 +45,7 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        tidy_sys_path()
         defaults = PlannerSettings()
         for name, what in _SETTINGS.items():
             setattr(self, name, getattr(defaults, name))

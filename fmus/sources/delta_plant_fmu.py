@@ -11,7 +11,8 @@ from pythonfmu.enums import Fmi2Status
 
 from components.plant import ScalarModel
 from delta_fmi_support import (BlockReals, check_finite, fail, finish_model_description, register_output,
-                               register_parameter, register_robot_parameters, register_vector, robot_parameters)
+                               register_parameter, register_robot_parameters, register_vector,
+                               robot_parameters, tidy_sys_path)
 
 
 class DeltaPlant(BlockReals, Fmi2Slave):
@@ -20,6 +21,7 @@ class DeltaPlant(BlockReals, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        tidy_sys_path()
         self.theta0 = [0.17135, 0.17135, 0.17135]
         self.omega0 = [0.0, 0.0, 0.0]
         register_vector(self, "theta0", Fmi2Causality.parameter, "initial angle of joint", "rad")
