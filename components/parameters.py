@@ -111,3 +111,14 @@ class RobotParameters:
 
 #: Names of the robot parameters, in declaration order (used by the FMU adapters).
 ROBOT_PARAMETER_NAMES = tuple(f.name for f in fields(RobotParameters))
+
+#: What each robot parameter is and its SI unit ("" for a choice), as the FMUs describe them.
+ROBOT_PARAMETER_DOCS = {
+    "la": ("active arm length", "m"), "lb": ("passive link length", "m"),
+    "R": ("fixed-platform radius", "m"), "r": ("moving-platform radius", "m"),
+    "m_p": ("moving-platform mass", "kg"), "m_b": ("active-arm mass", "kg"),
+    "m_l": ("passive-link mass", "kg"), "I_m": ("motor inertia", "kg*m^2"),
+    "m_c": ("spherical-joint mass", "kg"), "payload": ("payload mass", "kg"),
+    "g": ("gravitational acceleration along -Z", "m/s^2"),
+    "passive_link_split": ("lumping of a passive link: 'paper' (2/3 at the elbow) or 'uniform_rod' (1/2)", ""),
+}

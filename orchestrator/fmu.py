@@ -130,6 +130,7 @@ class Fmu:
     """A loaded FMI 2.0 co-simulation instance; use as a context manager so it is always terminated and freed."""
 
     interface = "co_simulation"
+    tolerance = None        #: relative tolerance told the FMU in fmi2SetupExperiment (None: not defined)
 
     def __init__(self, path, instance_name: str, logging_on: bool = True, description=None):
         self.path = Path(path)
@@ -200,8 +201,9 @@ class Fmu:
             raise FmuFileError(self.path, "fmi2Instantiate failed (returned NULL)"
                                           + (f": {said}" if said else "")) from None
         self._instantiated = True
-        self._do_step = self._raw("fmi2DoStep")
-        self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
+        if self.interface == "co_simulation":
+            self._do_step = self._raw("fmi2DoStep")
+        self._call("fmi2SetupExperiment", self._slave.setupExperiment, self.tolerance, start_time, stop_time)
         self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
 
     def exit_initialization(self):

@@ -96,19 +96,6 @@ class ModelExchangeFmu(Fmu):
             return True           # the master integrates it: any step will do
         return bool(getattr(self.md.modelExchange, flag, False))
 
-    def instantiate(self, start_time: float = 0.0, stop_time=None):
-        self._load()
-        self.time = start_time
-        try:
-            self._slave.instantiate(False, self._callbacks, self.logging_on)
-        except Exception:
-            said = "; ".join(self.log[-3:])
-            raise FmuError(self.name, "fmi2Instantiate", start_time, "returned NULL" + (f": {said}" if said else ""),
-                           self.log) from None
-        self._instantiated = True
-        self._call("fmi2SetupExperiment", self._slave.setupExperiment, self.tolerance, start_time, stop_time)
-        self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
-
     def exit_initialization(self):
         self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
         self._initialised = True

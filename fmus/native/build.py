@@ -31,7 +31,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from components import parameters as _parameters
-from components.parameters import RobotParameters
+from components.parameters import ROBOT_PARAMETER_DOCS, RobotParameters
 
 from ..toolchain import ToolchainError, compile_library, missing
 
@@ -69,16 +69,6 @@ UNITS = {
     "N*m": {"kg": 1, "m": 2, "s": -2},
 }
 
-#: robot parameter -> (description, unit), as fmus/sources/delta_fmi_support.py describes them
-ROBOT_PARAMETERS = {
-    "la": ("active arm length", "m"), "lb": ("passive link length", "m"),
-    "R": ("fixed-platform radius", "m"), "r": ("moving-platform radius", "m"),
-    "m_p": ("moving-platform mass", "kg"), "m_b": ("active-arm mass", "kg"),
-    "m_l": ("passive-link mass", "kg"), "I_m": ("motor inertia", "kg*m^2"),
-    "m_c": ("spherical-joint mass", "kg"), "payload": ("payload mass", "kg"),
-    "g": ("gravitational acceleration along -Z", "m/s^2"),
-    "passive_link_split": ("lumping of a passive link: 'paper' (2/3 at the elbow) or 'uniform_rod' (1/2)", None),
-}
 #: the lumpings of a passive link that delta_plant_model.c implements (dp_split_names there), in that order
 C_PASSIVE_LINK_SPLITS = ("paper", "uniform_rod")
 #: longest String value an instance keeps, bytes (DP_STRING_MAX; longer values are rejected when set)
@@ -131,7 +121,8 @@ def variables() -> list[Variable]:
     add("substeps", "parameter", "RK4 steps per communication step (integer >= 1)", start=1, type="Integer")
     defaults = RobotParameters()
     for f in fields(RobotParameters):
-        what, unit = ROBOT_PARAMETERS[f.name]
+        what, unit = ROBOT_PARAMETER_DOCS[f.name]
+        unit = unit or None
         value = getattr(defaults, f.name)
         if isinstance(value, str):
             add(f.name, "parameter", what, unit, value, type="String")

@@ -86,10 +86,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     const char *name = instanceName ? instanceName : "";
     if (!functions || (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation)) return NULL;
     if (!fmuGUID || strcmp(fmuGUID, DP_TOKEN) != 0) {
-        if (functions->logger)
-            functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                              "%s '%s': wrong GUID %s; this binary has %s", DP_MODEL_NAME, name,
-                              fmuGUID ? fmuGUID : "(null)", DP_TOKEN);
+        if (functions->logger) {
+            /* the text itself, not a format with arguments: some hosts (fmpy's Python logger) cannot
+             * read variadic arguments; a '%' in the GUIDs would only be shown, not formatted */
+            char text[512];
+            snprintf(text, sizeof text, "%s '%s': wrong GUID %s; this binary has %s", DP_MODEL_NAME, name,
+                     fmuGUID ? fmuGUID : "(null)", DP_TOKEN);
+            functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", text);
+        }
         return NULL;
     }
     Plant *p = calloc(1, sizeof *p);

@@ -14,17 +14,8 @@ from dataclasses import fields
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from components.parameters import RobotParameters
+from components.parameters import ROBOT_PARAMETER_DOCS, RobotParameters
 
-_ROBOT_UNITS = {
-    "la": ("active arm length", "m"), "lb": ("passive link length", "m"),
-    "R": ("fixed-platform radius", "m"), "r": ("moving-platform radius", "m"),
-    "m_p": ("moving-platform mass", "kg"), "m_b": ("active-arm mass", "kg"),
-    "m_l": ("passive-link mass", "kg"), "I_m": ("motor inertia", "kg*m^2"),
-    "m_c": ("spherical-joint mass", "kg"), "payload": ("payload mass", "kg"),
-    "g": ("gravitational acceleration along -Z", "m/s^2"),
-    "passive_link_split": ("lumping of a passive link: 'paper' (2/3 at the elbow) or 'uniform_rod' (1/2)", ""),
-}
 
 
 def tidy_sys_path() -> None:
@@ -158,7 +149,7 @@ def register_robot_parameters(slave) -> None:
     for f in fields(RobotParameters):
         value = getattr(defaults, f.name)
         setattr(slave, f.name, value if isinstance(value, str) else float(value))
-        what, unit = _ROBOT_UNITS[f.name]
+        what, unit = ROBOT_PARAMETER_DOCS[f.name]
         register_parameter(slave, f.name, what, unit)
 
 

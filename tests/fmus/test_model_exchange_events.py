@@ -27,7 +27,8 @@ from fmpy.validation import validate_fmu
 from bouncing_ball import GUID, build_bouncing_ball
 from fmu_edit import copy_fmu
 from fmus.toolchain import missing
-from orchestrator.master import CosimError, InitialisationError, run
+from orchestrator.errors import FmuFileError
+from orchestrator.master import CosimError, run
 from orchestrator.scenario import parse_scenario
 
 H = 1e-3         #: master step, s
@@ -263,8 +264,9 @@ def test_a_request_to_terminate_is_reported_at_its_time(ball):
 def test_a_wrong_guid_is_refused_by_the_fmu_at_instantiation(ball, tmp_path):
     other = copy_fmu(ball, tmp_path / "BouncingBall.fmu",
                      edit=lambda root: root.set("guid", "{00000000-0000-0000-0000-000000000000}"))
-    with pytest.raises(InitialisationError) as err:
+    with pytest.raises(FmuFileError) as err:       # an FMU that cannot be instantiated: one line, exit 2
         run(scenario(other), {})
     message = str(err.value)
+    assert len(message.splitlines()) == 1 and str(other) in message
     assert "fmi2Instantiate" in message and "wrong GUID {00000000-0000-0000-0000-000000000000}" in message
     assert GUID in message

@@ -1,5 +1,6 @@
 """An FMU file that cannot be used stops the run before it starts: exit 2, one line naming the file and why."""
 import zipfile
+from pathlib import Path
 
 import pytest
 from fmu_edit import copy_fmu
@@ -34,12 +35,20 @@ def _library_does_not_load(path, plant):
     copy_fmu(plant, path, files={"binaries/linux64/DeltaPlant.so": b"\x7fELF but not really" * 8})
 
 
+def _refuses_to_instantiate(path, plant):
+    """The native plant with another GUID than its binary's: fmi2Instantiate returns NULL, saying why."""
+    native = Path(plant).with_name("DeltaPlantNative.fmu")
+    copy_fmu(native, path, edit=lambda root: root.set("guid", "{00000000-0000-0000-0000-000000000000}"))
+
+
 @pytest.mark.parametrize("make,reason", [
     (_not_a_zip, "not a zip archive"),
     (_no_model_description, "no modelDescription.xml"),
     (_invalid_xml, "invalid modelDescription.xml"),
     (_no_binary, "no binary for this platform (binaries/linux64/DeltaPlant.so is missing"),
     (_library_does_not_load, "its library failed to load"),
+    (_refuses_to_instantiate, "fmi2Instantiate failed (returned NULL): [ERROR] DeltaPlantNative 'plant': wrong GUID "
+                              "{00000000-0000-0000-0000-000000000000}"),
 ])
 def test_unusable_plant_exits_2_with_one_line(tmp_path, fmu_paths, fmu_dir, capsys, make, reason):
     plant = tmp_path / "junk.fmu"
