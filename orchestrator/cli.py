@@ -274,6 +274,31 @@ def cmd_analyze(args):
     print(f"written to {out}/ (analysis.json, bode.png)")
 
 
+def cmd_sweep(args):
+    """A parameter sweep on Dask (orchestrator.sweep): exit 0 when every run is ok, 1 when any failed."""
+    from . import sweep
+
+    spec = sweep.SweepSpec.load(args.spec)
+    if args.workers is not None and (args.workers < 1 or args.scheduler):
+        raise ScenarioError(f"--workers {args.workers}: a number >= 1 of local workers, without --scheduler")
+    try:
+        import distributed  # noqa: F401  (the sweep extra)
+    except ImportError:
+        raise ScenarioError("delta-cosim sweep needs Dask: pip install 'delta-cosim[sweep]'") from None
+    prepared = sweep.prepare(spec, args.fmu_dir)
+    out = Path(args.out)
+    where = args.scheduler or f"a local cluster of {args.workers or sweep.default_workers()} workers"
+    print(f"sweep: {len(prepared.runs)} runs of {spec.scenario} on {where}", file=sys.stderr)
+    table = sweep.run_sweep(prepared, out, args.workers, args.scheduler)
+    failed = table.failed
+    print(f"{len(table.rows)} runs: {len(table.rows) - len(failed)} ok, {len(failed)} failed; written to {out}/ "
+          f"({sweep.CSV_NAME}, {sweep.PLOT_NAME}, {sweep.RUNS_DIR}/<run>.toml)")
+    if failed:
+        raise sweep.SweepFailed(f"{len(failed)} of {len(table.rows)} runs failed (runs "
+                                f"{', '.join(str(r['run']) for r in sorted(failed, key=lambda r: r['run']))}); "
+                                f"their errors are in {out / sweep.CSV_NAME}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="delta-cosim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -302,6 +327,14 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--out", default="out/analyze")
     a.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
     a.set_defaults(func=cmd_analyze)
+    w = sub.add_parser("sweep", help="a parameter sweep, each run in its own process, on Dask (the sweep extra)")
+    w.add_argument("spec", help="sweep spec TOML file: scenario, [grid], [random] (see orchestrator/sweep.py)")
+    w.add_argument("--out", default="out/sweep", help="output folder (default out/sweep)")
+    w.add_argument("--workers", type=int, help="local workers, one run each at a time (default: the cores)")
+    w.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786); "
+                                                          "its workers need delta-cosim installed")
+    w.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
+    w.set_defaults(func=cmd_sweep)
     return ap
 
 
