@@ -681,21 +681,25 @@ def run_sweep(prepared: Prepared, out_dir, workers=None, scheduler=None, stream=
 
     from distributed import Client, LocalCluster, as_completed
 
-    out = Path(out_dir)
-    (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
-    width = len(str(max(len(prepared.runs) - 1, 0)))
-    for run, doc in zip(prepared.runs, prepared.documents):
-        write_file(out / RUNS_DIR / f"{run.index:0{width}d}.toml", toml_text(doc))
-    table = SweepTable(out / CSV_NAME, prepared.spec.names, prepared.base)
-    table.write()
-    progress = SweepProgress(len(prepared.runs), stream)
-    if scheduler:
-        cluster, client = None, Client(scheduler)
+    if scheduler:   # connect first: a scheduler that is not there is refused before anything is written
+        cluster = None
+        try:
+            client = Client(scheduler)
+        except (OSError, ValueError) as exc:   # includes the time-out of distributed.comm.timeouts.connect
+            raise ScenarioError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there: {exc}") from None
     else:
         cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=False,
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
+        out = Path(out_dir)
+        (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
+        width = len(str(max(len(prepared.runs) - 1, 0)))
+        for run, doc in zip(prepared.runs, prepared.documents):
+            write_file(out / RUNS_DIR / f"{run.index:0{width}d}.toml", toml_text(doc))
+        table = SweepTable(out / CSV_NAME, prepared.spec.names, prepared.base)
+        table.write()
+        progress = SweepProgress(len(prepared.runs), stream)
         [fmus] = client.scatter([prepared.fmus], broadcast=True)
         futures = {client.submit(run_task, run.index, doc, fmus, prepared.spec.timeout, pure=False,
                                  key=f"delta-cosim-run-{run.index}-{os.getpid()}-{time.time_ns()}"): run

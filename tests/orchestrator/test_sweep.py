@@ -194,6 +194,17 @@ def test_runs_on_an_existing_cluster_with_the_fmus_shipped(tmp_path, fmu_dir):
     assert float(rows[1]["peak_torque_Nm[1]"]) > float(rows[0]["peak_torque_Nm[1]"])   # the heavier robot
 
 
+def test_a_scheduler_that_is_not_there_is_refused_with_2(tmp_path, fmu_dir, capsys):
+    import dask
+
+    (tmp_path / "spec.toml").write_text('[grid]\n"plant.payload" = [0.0]')
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):   # a port on this machine nobody serves
+        code = main(["sweep", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "out"), "--fmu-dir", fmu_dir,
+                     "--scheduler", "tcp://127.0.0.1:9"])
+    assert code == 2 and "cannot reach a Dask scheduler" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_run_past_its_timeout_is_stopped_and_recorded(tmp_path, fmu_dir):
     (tmp_path / "spec.toml").write_text('timeout = 0.05\n[grid]\n"plant.payload" = [0.0, 0.1]')
     assert main(["sweep", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "out"), "--fmu-dir", fmu_dir]) == 1
