@@ -3,8 +3,10 @@
 Prints, on this machine:
 - the co-simulation loop of the default path (three pythonfmu FMUs) and with the native plant
   (DeltaPlantNative.fmu, FMI 2.0 co-simulation), as wall time and real-time factor, the best of
-  ``--repeat`` runs, with the time per step in each FMU's calls (a wrapper around the master's
-  calls, orchestrator.timing) and in the master itself;
+  ``--repeat`` runs: bare (nothing recorded), and recording as `delta-cosim run` does (results.csv
+  formatted in a second process, the metrics and the plot data on the fly); then the time per step
+  in each FMU's calls (a wrapper around the master's calls, orchestrator.timing, which adds a little
+  of its own) and in the master itself;
 - the whole ``delta-cosim run`` (start-up, build check, run, results, plots) in a fresh process;
 - the floor: set + doStep + get on a trivial pythonfmu FMU, through the same wrapper;
 - the in-process loop on components/ (no FMI);
@@ -54,16 +56,24 @@ class Trivial(Fmi2Slave):
 
 
 def loop(paths, plant, repeat):
-    """(best wall time s, per-FMU us/step, master us/step) of the co-simulation loop."""
+    """(best bare wall s, best recording wall s, per-FMU us/step, master us/step) of the co-simulation loop."""
+    from orchestrator.metrics import MetricsObserver
+    from orchestrator.plots import PlotData
+    from orchestrator.recording import CsvWriter
+
     scenario = load_scenario().with_fmu("plant", str(paths[plant]))
-    best = None
-    for _ in range(repeat):
-        timer = Timer()
-        res = run(scenario, paths, observers=[], instrument=timer.wrap)
-        if best is None or res.wall_time_s < best[0]:
-            best = (res.wall_time_s, dict(timer.seconds))
-    wall, seconds = best
-    return wall, {k: v / STEPS * 1e6 for k, v in seconds.items()}, (wall - sum(seconds.values())) / STEPS * 1e6
+    bare = recording = float("inf")
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeat):
+            bare = min(bare, run(scenario, paths, observers=[]).wall_time_s)
+            observers = [CsvWriter(Path(tmp) / "results.csv", background=True),
+                         MetricsObserver(scenario.metrics, scenario.step_size), PlotData(scenario.metrics,
+                                                                                        scenario.step_size)]
+            recording = min(recording, run(scenario, paths, observers=observers).wall_time_s)
+    timer = Timer()
+    res = run(scenario, paths, observers=[], instrument=timer.wrap)
+    per_fmu = {k: v / STEPS * 1e6 for k, v in timer.seconds.items()}
+    return bare, recording, per_fmu, (res.wall_time_s - sum(timer.seconds.values())) / STEPS * 1e6
 
 
 def floor(repeat):
@@ -135,9 +145,11 @@ def main():
           f"the star: {simulated:g} s at {H * 1e3:g} ms ({STEPS} steps); best of {args.repeat}")
     for label, plant, goal in (("default path (3 pythonfmu FMUs)", "DeltaPlant", 8),
                                ("native plant (DeltaPlantNative.fmu)", "DeltaPlantNative", 20)):
-        wall, per_fmu, master = loop(paths, plant, args.repeat)
-        print(f"{label:<38} loop {wall:5.2f} s  real-time factor {simulated / wall:5.1f}x (goal >= {goal}x)")
-        print("    " + ", ".join(f"{k} {v:.1f} us" for k, v in per_fmu.items()) + f", master {master:.1f} us per step")
+        bare, recording, per_fmu, master = loop(paths, plant, args.repeat)
+        print(f"{label:<38} loop {bare:5.2f} s  real-time factor {simulated / bare:5.1f}x (goal >= {goal}x); "
+              f"recording as delta-cosim run does: {recording:5.2f} s, {simulated / recording:5.1f}x")
+        print("    instrumented: " + ", ".join(f"{k} {v:.1f} us" for k, v in per_fmu.items())
+              + f", master {master:.1f} us per step")
     print(f"{'whole delta-cosim run (fresh process)':<38} {whole_cli(args.fmu_dir):5.2f} s (goal <= 3 s)")
     print(f"{'floor: trivial pythonfmu FMU':<38} {floor(args.repeat):5.2f} us per set + doStep + get")
     wall = in_process(args.repeat)

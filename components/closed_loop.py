@@ -56,25 +56,32 @@ class Reference:
         self.mode, self.feedforward = mode, feedforward
         self._model = ScalarModel(params)
         theta0 = inverse_kinematics(params, cartesian_plan.waypoints[0])
-        self._hold = holding_torque(params, theta0)
+        self._hold = holding_torque(params, theta0).tolist()
 
     def __call__(self, t: float) -> ReferenceSample:
+        """The references at t (s), as arrays of shape (3,)."""
+        return ReferenceSample(*(np.array(values, dtype=float) for values in self.lists(t)))
+
+    def lists(self, t: float) -> tuple:
+        """The same references as plain lists of floats (theta, omega, alpha, position, tau_ff): what
+        the planner FMU publishes every step, without building arrays only to take them apart."""
         params = self.params
         if self.mode == "combined":
-            theta, omega, alpha, _ = self.joint.evaluate(t)
-            p = np.array(self._model.position(theta.tolist()))
+            theta, omega, alpha, _ = (q.tolist() for q in self.joint.evaluate(t))
+            p = list(self._model.position(theta))
         else:
             p, v, a = self.cartesian.evaluate(t)
-            theta, omega, alpha = (np.array(q) for q in self._model.joint_motion(p, v, a))
+            theta, omega, alpha = self._model.joint_motion(p, v, a)
+            p = p.tolist()
         if self.feedforward == "hold":
             ff = self._hold
         elif self.feedforward == "gravity":
-            ff = holding_torque(params, theta, p)
+            ff = holding_torque(params, theta, p).tolist()
         elif self.feedforward == "inverse_dynamics":
-            ff = inverse_dynamics(params, theta, omega, alpha, p)
+            ff = inverse_dynamics(params, theta, omega, alpha, p).tolist()
         else:
-            ff = np.zeros(3)
-        return ReferenceSample(theta, omega, alpha, p, np.asarray(ff, float))
+            ff = [0.0, 0.0, 0.0]
+        return theta, omega, alpha, p, list(ff)
 
 
 def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, stop_time: float,

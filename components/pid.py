@@ -12,7 +12,8 @@ The state is an explicit frozen value, so it can be saved and restored.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
 
 from .parameters import ParameterError
 
@@ -57,14 +58,16 @@ class PIDGains:
             raise ParameterError(f"torque_limit={self.torque_limit!r} N*m must be > 0 (inf for none)")
 
 
-@dataclass(frozen=True)
-class PIDState:
-    """Integrator I (rad*s), previous error (rad), derivative D (rad/s), and whether a step was taken."""
+class PIDState(NamedTuple):
+    """Integrator I (rad*s), previous error (rad), derivative D (rad/s), and whether a step was taken.
+
+    Immutable (a named tuple rather than a frozen dataclass: the controller FMU makes one every step).
+    """
 
     integral: tuple = (0.0, 0.0, 0.0)
     previous_error: tuple = (0.0, 0.0, 0.0)
     derivative: tuple = (0.0, 0.0, 0.0)
-    started: bool = field(default=False)
+    started: bool = False
 
 
 def pid_step(gains: PIDGains, state: PIDState, error, tau_ff=(0.0, 0.0, 0.0)):

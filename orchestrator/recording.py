@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import struct
 import tempfile
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,30 +46,42 @@ class Recorder:
     def __init__(self, observers, chunk: int = CHUNK):
         self.observers = list(observers)
         self.chunk_rows = int(chunk)
-        self._k, self._t, self._rows = [], [], []
+        self._new_chunk(0)
         self.rows_seen = 0
         self.last_time = None
         self.finished = False
+        self._width = 0
+
+    def _new_chunk(self, k0: int) -> None:
+        # flat float64 buffers, a new pair each chunk (observers may keep the arrays made of them)
+        self._k0, self._t, self._values, self._count = k0, array("d"), array("d"), 0
 
     def start(self, names: list, steps: int, fmu_steps: dict) -> None:
         """``steps``: the number of master steps the run will take (rows = steps + 1);
         ``fmu_steps``: {instance: its communication step, s}."""
+        self._width = len(names)
         for obs in self.observers:
             obs.start(list(names), steps, dict(fmu_steps))
 
     def add(self, k: int, t: float, row) -> None:
-        self._k.append(k)
+        """Row ``k`` (the master's step index; rows come in order, one per step) at time t (s)."""
+        if not self._count:
+            self._k0 = k
         self._t.append(t)
-        self._rows.append(list(row))
-        if len(self._rows) >= self.chunk_rows:
+        self._values.extend(row)
+        self._count += 1
+        if self._count >= self.chunk_rows:
             self.flush()
 
     def flush(self) -> None:
-        if not self._rows:
+        if not self._count:
             return
-        k, t, rows = np.array(self._k), np.array(self._t), np.array(self._rows, dtype=float)
-        self._k, self._t, self._rows = [], [], []
-        self.rows_seen += len(k)
+        n, k0 = self._count, self._k0
+        k = np.arange(k0, k0 + n)
+        t = np.frombuffer(self._t, dtype=float)
+        rows = np.frombuffer(self._values, dtype=float).reshape(n, self._width)
+        self._new_chunk(k0 + n)
+        self.rows_seen += n
         self.last_time = float(t[-1])
         for obs in self.observers:
             obs.chunk(k, t, rows)

@@ -117,12 +117,8 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
         self._publish_from(self._reference, t)
 
     def _publish_from(self, reference, t):
-        ref = reference(t)
-        self.theta_ref[:] = ref.theta.tolist()
-        self.omega_ref[:] = ref.omega.tolist()
-        self.alpha_ref[:] = ref.alpha.tolist()
-        self.tau_ff[:] = ref.tau_ff.tolist()
-        self.x_ref, self.y_ref, self.z_ref = (float(v) for v in ref.position)
+        self.theta_ref[:], self.omega_ref[:], self.alpha_ref[:], position, self.tau_ff[:] = reference.lists(t)
+        self.x_ref, self.y_ref, self.z_ref = position
         self._time = t
 
     def do_step(self, current_time, step_size):
