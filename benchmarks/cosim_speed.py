@@ -57,18 +57,14 @@ class Trivial(Fmi2Slave):
 
 def loop(paths, plant, repeat):
     """(best bare wall s, best recording wall s, per-FMU us/step, master us/step) of the co-simulation loop."""
-    from orchestrator.metrics import MetricsObserver
-    from orchestrator.plots import PlotData
-    from orchestrator.recording import CsvWriter
+    from orchestrator.cli import recording_observers
 
     scenario = load_scenario().with_fmu("plant", str(paths[plant]))
     bare = recording = float("inf")
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeat):
             bare = min(bare, run(scenario, paths, observers=[]).wall_time_s)
-            observers = [CsvWriter(Path(tmp) / "results.csv", background=True),
-                         MetricsObserver(scenario.metrics, scenario.step_size), PlotData(scenario.metrics,
-                                                                                        scenario.step_size)]
+            observers, _, _ = recording_observers(scenario, Path(tmp) / "results.csv")
             recording = min(recording, run(scenario, paths, observers=observers).wall_time_s)
     timer = Timer()
     res = run(scenario, paths, observers=[], instrument=timer.wrap)

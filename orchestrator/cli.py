@@ -93,25 +93,36 @@ def _every(scenario, output_interval) -> int:
     return every
 
 
+def recording_observers(scenario, csv_path: Path, every: int = 1):
+    """What ``run`` records a scenario with: [results.csv streamed by a background writer (a row
+    every ``every`` master steps), the metrics, the plot data], the planner's mode and its waypoints (m).
+    The speed benchmark records with the same."""
+    from .metrics import MetricsObserver
+    from .plots import PlotData
+    from .recording import CsvWriter
+
+    settings = _planner_settings(scenario)
+    mode = settings.mode if settings is not None else ""
+    waypoints = settings.waypoint_array() if settings is not None else None
+    observers = [CsvWriter(csv_path, every, background=True), MetricsObserver(scenario.metrics, scenario.step_size,
+                                                                             mode, waypoints),
+                 PlotData(scenario.metrics, scenario.step_size)]
+    return observers, mode, waypoints
+
+
 def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None):
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
 
     ``realtime``: a real-time factor to pace the run at (None: as fast as it goes)."""
     from .master import run
-    from .metrics import MetricsObserver
     from .realtime import Pacer
-    from .recording import CsvWriter
 
-    from .plots import PlotData, run_plots
+    from .plots import run_plots
 
     every = _every(scenario, output_interval)
     out_dir.mkdir(parents=True, exist_ok=True)
-    settings = _planner_settings(scenario)
-    mode = settings.mode if settings is not None else ""
-    waypoints = settings.waypoint_array() if settings is not None else None
-    metrics = MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints)
-    plot_data = PlotData(scenario.metrics, scenario.step_size)
-    observers = [CsvWriter(out_dir / "results.csv", every, background=True), metrics, plot_data]
+    observers, mode, waypoints = recording_observers(scenario, out_dir / "results.csv", every)
+    _, metrics, plot_data = observers
     pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
     try:
         results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer)
@@ -400,8 +411,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
         p.set_defaults(func=func)
     a = sub.add_parser("analyze", help="python-control analysis of the scenario's PID at its start pose")
-    a.add_argument("scenario", nargs="?")
-    a.add_argument("--out", default="out/analyze")
+    a.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+    a.add_argument("--out", default="out/analyze", help="output folder (default out/analyze)")
     a.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
     a.set_defaults(func=cmd_analyze)
     x = sub.add_parser("export-ssp", help="write the scenario as an SSP 1.0 archive for libcosim and fmpy",

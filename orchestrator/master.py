@@ -267,7 +267,7 @@ def _kept(recorder) -> str:
 def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer) -> Results:
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     memory = MemoryObserver() if observers is None else None
-    recorder = Recorder([memory] if memory is not None else observers)
+    recorder = Recorder([memory] if memory is not None else observers, guard=holder.deferred)
     with contextlib.ExitStack() as stack:
         stack.callback(holder.release)   # runs last, once every FMU is closed
         holder.watch()

@@ -20,6 +20,7 @@ One home for two workarounds that concern the whole process rather than one FMU:
 from __future__ import annotations
 
 import atexit
+import contextlib
 import os
 import shutil
 import signal
@@ -90,6 +91,19 @@ class InterruptHolder:
 
     def hold(self) -> None:
         self._install(self._note)
+
+    @contextlib.contextmanager
+    def deferred(self):
+        """While watching: Ctrl-C inside is noted, and raised on leaving (for work that must be
+        done whole or not at all, such as handing a chunk of rows to every observer)."""
+        before = self.received
+        self.hold()
+        try:
+            yield
+        finally:
+            self.watch()
+        if self.received and not before:
+            raise KeyboardInterrupt
 
     def release(self) -> None:
         if self._previous is not None:

@@ -15,6 +15,7 @@ holds before ``finish``, also when the run fails or is interrupted.
 """
 from __future__ import annotations
 
+import contextlib
 import struct
 import tempfile
 from array import array
@@ -43,8 +44,12 @@ def signal_columns(names, name: str) -> list:
 class Recorder:
     """Collects rows from the master and hands them to the observers in chunks."""
 
-    def __init__(self, observers, chunk: int = CHUNK):
+    def __init__(self, observers, chunk: int = CHUNK, guard=contextlib.nullcontext):
+        """``guard()``: a context manager around each chunk handed on during the run (the master's
+        :meth:`~orchestrator.process.InterruptHolder.deferred`, so that a Ctrl-C never lands between
+        two observers: every one of them gets every chunk)."""
         self.observers = list(observers)
+        self._guard = guard
         self.chunk_rows = int(chunk)
         self._new_chunk(0)
         self.rows_seen = 0
@@ -54,7 +59,7 @@ class Recorder:
 
     def _new_chunk(self, k0: int) -> None:
         # flat float64 buffers, a new pair each chunk (observers may keep the arrays made of them)
-        self._k0, self._t, self._values, self._count = k0, array("d"), array("d"), 0
+        self._k0, self._t, self._values = k0, array("d"), array("d")
 
     def start(self, names: list, steps: int, fmu_steps: dict) -> None:
         """``steps``: the number of master steps the run will take (rows = steps + 1);
@@ -64,27 +69,30 @@ class Recorder:
             obs.start(list(names), steps, dict(fmu_steps))
 
     def add(self, k: int, t: float, row) -> None:
-        """Row ``k`` (the master's step index; rows come in order, one per step) at time t (s)."""
-        if not self._count:
+        """Row ``k`` (the master's step index; rows come in order, one per step) at time t (s).
+
+        A row counts once its time is in: the values go first, so a Ctrl-C between the two
+        appends leaves a row without its time, which :meth:`flush` drops, never a time
+        without its row."""
+        if not self._t:
             self._k0 = k
-        self._t.append(t)
         self._values.extend(row)
-        self._count += 1
-        if self._count >= self.chunk_rows:
-            self.flush()
+        self._t.append(t)
+        if len(self._t) >= self.chunk_rows:
+            with self._guard():
+                self.flush()
 
     def flush(self) -> None:
-        if not self._count:
+        n, k0 = len(self._t), self._k0
+        if not n:
             return
-        n, k0 = self._count, self._k0
-        k = np.arange(k0, k0 + n)
         t = np.frombuffer(self._t, dtype=float)
-        rows = np.frombuffer(self._values, dtype=float).reshape(n, self._width)
+        rows = np.frombuffer(self._values, dtype=float)[:n * self._width].reshape(n, self._width)
         self._new_chunk(k0 + n)
         self.rows_seen += n
         self.last_time = float(t[-1])
         for obs in self.observers:
-            obs.chunk(k, t, rows)
+            obs.chunk(np.arange(k0, k0 + n), t, rows)
 
     def finish(self, complete: bool) -> None:
         """Flush and tell the observers the run ended (once; later calls do nothing)."""

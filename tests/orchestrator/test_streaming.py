@@ -92,3 +92,26 @@ def test_a_run_leaves_no_temporary_folder(tmp_path, fmu_dir):
     assert out.returncode == 0, out.stderr[-2000:]
     assert (tmp_path / "o" / "metrics.json").exists()
     assert list(tmp.iterdir()) == []
+
+
+def test_an_interrupt_inside_add_leaves_whole_rows_only():
+    """Ctrl-C can land while the recorder takes a row (found by benchmarks/reliability.py): what it
+    hands on at the end is whole rows, each with its own time, and the interrupted row is not among them."""
+    from orchestrator.recording import MemoryObserver, Recorder
+
+    def interrupted(row):
+        yield from row[:2]
+        raise KeyboardInterrupt
+
+    memory = MemoryObserver()
+    recorder = Recorder([memory], chunk=4)
+    recorder.start(["a", "b", "c"], 10, {})
+    for k in range(6):
+        recorder.add(k, k * 0.5, [k, 10 * k, 100 * k])
+    with pytest.raises(KeyboardInterrupt):
+        recorder.add(6, 3.0, interrupted([6, 60, 600]))
+    recorder.finish(False)
+    t, rows = memory.arrays()
+    assert t.tolist() == [0.5 * k for k in range(6)]
+    assert rows.tolist() == [[k, 10 * k, 100 * k] for k in range(6)]
+    assert recorder.last_time == 2.5
