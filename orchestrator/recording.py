@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-CHUNK = 4096
-"""Rows held before they are handed to the observers."""
+CHUNK = 512
+"""Rows held before they are handed to the observers: small enough that the CSV writer, which
+formats on the other core, is never far behind (its tail after the last step is about 10 ms)."""
 
 
 def signal_columns(names, name: str) -> list:
@@ -192,6 +193,11 @@ class CsvWriter:
         self._proc = subprocess.Popen([sys.executable, "-c", "from orchestrator.recording import _write_from_pipe; "
                                        "_write_from_pipe()", str(self.path)], stdin=subprocess.PIPE,
                                       stdout=subprocess.DEVNULL, stderr=self._err)
+        try:        # a pipe that holds a whole chunk: the run does not wait while the writer formats
+            import fcntl
+            fcntl.fcntl(self._proc.stdin.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
+        except (ImportError, OSError):
+            pass
         self._send(header.encode())
 
     def _send(self, data: bytes):
