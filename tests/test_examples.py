@@ -25,3 +25,13 @@ def test_cosimulation_example(fmu_paths):
     results = _load("03_cosimulation.py")["main"](0.1, fmu_dir)
     assert len(results.time) == 201
     assert np.max(np.abs(results.vector("planner.theta_ref") - results.vector("plant.theta"))) < 5e-3
+
+
+def test_sweep_example_is_the_grid_product_plus_its_samples():
+    from orchestrator.sweep import SweepSpec, expand
+
+    runs = expand(SweepSpec.load(EXAMPLES / "sweep.toml"))
+    assert len(runs) == 2 * 3 + 4
+    assert {(r.values["planner.mode"], r.values["planner.speed"]) for r in runs[:6]} == {
+        (m, v) for m in ("cartesian", "combined") for v in (0.06, 0.08, 0.10)}
+    assert all(0.0 <= r.values["plant.payload"] < 0.5 for r in runs[6:])

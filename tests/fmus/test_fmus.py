@@ -185,8 +185,8 @@ def _vm_rss_kib() -> int:
 @pytest.mark.parametrize("name", ["DeltaPlanner", "DeltaController", "DeltaPlant"])
 def test_instantiate_and_free_100_times(fmu_paths, name):
     """100 instantiate/initialise/step/terminate/free cycles: current RSS grows by well under what one
-    more extraction or library load per cycle would cost. pythonfmu 0.7 itself keeps about 20 KiB a
-    cycle (docs/reliability.md); the bound is 4x the growth measured here."""
+    more extraction or library load per cycle would cost (megabytes). pythonfmu 0.7 itself keeps
+    32-46 KiB a cycle (docs/reliability.md); the bound is 100 KiB a cycle."""
     def cycle():
         with Fmu(fmu_paths[name], "cycle") as fmu:
             fmu.instantiate(0.0)

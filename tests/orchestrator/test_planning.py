@@ -68,8 +68,10 @@ def test_time_optimal_plan_is_played_out_and_then_held_at_rest(tmp_path, fmu_dir
     settings = PlannerSettings()
     direct = time_optimal_plan(settings.robot, settings.plan().joint, JointLimits(**LIMITS),
                                segment_starts=settings.cartesian_plan().starts)
-    code, out = _run(tmp_path, fmu_dir, 3.0, timing="time_optimal", **LIMITS)
-    assert code == 0
+    # the scenario file the README runs: 3 s, timing = "time_optimal" under LIMITS
+    scenario = DEFAULT_SCENARIO.with_name("star_time_optimal.toml")
+    out = tmp_path / "o"
+    assert main(["run", str(scenario), "--out", str(out), "--fmu-dir", fmu_dir]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["plan_duration_s"] == pytest.approx(direct.t_end - direct.t_start, rel=1e-12)
     assert 2.0 < metrics["plan_duration_s"] < 2.5                       # the paper's star takes 9.88 s

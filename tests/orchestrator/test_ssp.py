@@ -1,6 +1,6 @@
 """SSP export (``delta-cosim export-ssp``): one archive that libcosim and fmpy.ssp run unchanged.
 
-Each runner runs in its own process (ssp_libcosim.py, ssp_fmpy.py): libcosim's and fmpy's copies
+Each runner runs in its own process (examples/ssp_libcosim.py, examples/ssp_fmpy.py): libcosim's and fmpy's copies
 of the FMU libraries never meet. Both are Jacobi masters, so they are compared with the in-process
 loop that has their delay, and with our Gauss-Seidel master within the controller's 5 % bound.
 """
@@ -30,6 +30,7 @@ from orchestrator.ssp import SYSTEM_SSV, export_ssp
 
 HERE = Path(__file__).resolve().parent
 SCENARIOS = HERE.parents[1] / "orchestrator" / "scenarios"
+RUNNERS = HERE.parents[1] / "examples"
 MULTIBODY = SCENARIOS / "star_multibody.toml"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -40,7 +41,7 @@ V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
 
 
 def _start(runner: str, archive: Path, names) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(HERE / runner), str(archive), *names],
+    return subprocess.Popen([sys.executable, str(RUNNERS / runner), str(archive), *names],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
