@@ -257,11 +257,15 @@ def is_current(name: str, path: Path) -> bool:
             and (pythonfmu_shim.CONFIG_NAME in names or not shim_wanted))
 
 
-def ensure_fmus(out_dir=DEFAULT_OUT, names=DEFAULT) -> dict:
-    """The built-in FMUs ``names`` in ``out_dir``, (re)built when missing or not built from the current sources."""
+def ensure_fmus(out_dir=DEFAULT_OUT, names=DEFAULT, announce=None) -> dict:
+    """The built-in FMUs ``names`` in ``out_dir``, (re)built when missing or not built from the current sources.
+
+    ``announce(names)``, if given, is called with the names about to be built (nothing when all are current)."""
     out = Path(out_dir)
     paths = {name: out / f"{name}.fmu" for name in names}
     stale = [n for n, p in paths.items() if not is_current(n, p)]
     if stale:
+        if announce is not None:
+            announce(stale)
         paths.update(build_fmus(out, stale))
     return paths

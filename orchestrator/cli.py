@@ -46,7 +46,11 @@ def _fmu_paths(fmu_dir, scenario):
         why = unavailable(name)
         if why is not None:
             raise ScenarioError(f"{scenario.source}: {why}")
-    return ensure_fmus(fmu_dir, scenario.built_in)
+
+    def announce(names):
+        print(f"delta-cosim: building {', '.join(names)} in {fmu_dir} (missing, or older than their sources)",
+              file=sys.stderr, flush=True)
+    return ensure_fmus(fmu_dir, scenario.built_in, announce)
 
 
 def _planner_settings(scenario):

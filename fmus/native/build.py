@@ -169,6 +169,19 @@ def _indices(index: dict, names) -> str:
     return " ".join(str(i) for i in sorted(int(index[n]) for n in names))
 
 
+def _attributes(v, calculated) -> dict:
+    """The attributes a variable has in both FMI versions; ``initial = "calculated"`` for the causalities in
+    ``calculated``."""
+    attrs = dict(name=v.name, valueReference=str(v.vr), description=v.full_description, causality=v.causality)
+    if v.causality == "parameter":
+        attrs["variability"] = "fixed"
+    elif v.type == "Real":
+        attrs["variability"] = "continuous"
+    if v.causality in calculated:
+        attrs["initial"] = "calculated"
+    return attrs
+
+
 def _fmi2_description(model: str, token: str) -> ET.Element:
     vs = [v for v in variables() if v.causality != "independent"]
     index = {v.name: str(i + 1) for i, v in enumerate(vs)}
@@ -186,14 +199,7 @@ def _fmi2_description(model: str, token: str) -> ET.Element:
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=repr(STEP_SIZE))
     mv = ET.SubElement(root, "ModelVariables")
     for v in vs:
-        attrs = dict(name=v.name, valueReference=str(v.vr), description=v.full_description, causality=v.causality)
-        if v.causality == "parameter":
-            attrs["variability"] = "fixed"
-        elif v.type == "Real":
-            attrs["variability"] = "continuous"
-        if v.causality in ("output", "local"):
-            attrs["initial"] = "calculated"
-        sv = ET.SubElement(mv, "ScalarVariable", attrs)
+        sv = ET.SubElement(mv, "ScalarVariable", _attributes(v, calculated=("output", "local")))
         t = {}
         if v.unit and v.type == "Real":
             t["unit"] = v.unit
@@ -242,13 +248,7 @@ def _fmi3_description(model: str, token: str) -> ET.Element:
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=repr(STEP_SIZE))
     mv = ET.SubElement(root, "ModelVariables")
     for v in vs:
-        attrs = dict(name=v.name, valueReference=str(v.vr), description=v.full_description, causality=v.causality)
-        if v.causality == "parameter":
-            attrs["variability"] = "fixed"
-        elif v.type == "Real":
-            attrs["variability"] = "continuous"
-        if v.causality == "output":
-            attrs["initial"] = "calculated"
+        attrs = _attributes(v, calculated=("output",))
         if v.start is not None and v.type != "String":
             attrs["start"] = _number(v.start)
         if v.unit and v.type == "Real":
