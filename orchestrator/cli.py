@@ -71,10 +71,16 @@ def _planner_settings(scenario):
 def _prepare(args, mode=None):
     scenario = load_scenario(args.scenario)
     if getattr(args, "plant", None):
+        from fmus import BUILT_IN
+
         plant = Path(args.plant)
-        if not plant.is_file():
-            raise ScenarioError(f"--plant {args.plant}: no such FMU file")
-        scenario = scenario.with_fmu("plant", str(plant.resolve()), args.plant_interface)
+        if plant.is_file():
+            scenario = scenario.with_fmu("plant", str(plant.resolve()), args.plant_interface)
+        elif args.plant in BUILT_IN:        # one of ours by name: built into --fmu-dir when needed
+            scenario = scenario.with_fmu("plant", args.plant, args.plant_interface)
+        else:
+            raise ScenarioError(f"--plant {args.plant}: no such FMU file, nor one of our FMUs "
+                                f"({', '.join(BUILT_IN)})")
     elif getattr(args, "plant_interface", None):
         scenario = scenario.with_fmu("plant", scenario.fmu("plant").fmu, args.plant_interface)
     if mode:
@@ -388,7 +394,8 @@ def cmd_sweep(args):
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="delta-cosim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="build the three FMUs")
+    b = sub.add_parser("build", help="build every FMU of this project (one whose extra or compiler is missing "
+                                     "is skipped, with a line saying why)")
     b.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
     b.set_defaults(func=cmd_build)
     for name, func, help_ in (("run", cmd_run, "co-simulate one scenario (default: the paper's star)"),
@@ -403,7 +410,8 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--realtime-factor", type=float, metavar="F",
                            help="with --realtime: simulated seconds per wall-clock second (default 1; 2 is twice "
                                 "as fast)")
-        p.add_argument("--plant", help="a plant FMU that meets the plant contract, in place of ours")
+        p.add_argument("--plant", help="a plant FMU file that meets the plant contract, or the name of one of ours "
+                                       "(DeltaPlantNative, DeltaPlantNative3, DeltaMultibody), in place of the scenario's")
         p.add_argument("--plant-interface", choices=("co_simulation", "model_exchange"),
                        help="the plant FMU's interface to use (default: co-simulation if it has it); the "
                             "master integrates a model-exchange FMU with CVode")

@@ -282,6 +282,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             fmus[spec.name] = fmu
         steps = fmu_steps(scenario, fmus)
         members, initial, names = _wire(scenario, fmus, steps)
+        recorder.check(names, scenario.source)
         row = [0.0] * len(names)
         calculated = {}
         clock = _time.perf_counter

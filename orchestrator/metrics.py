@@ -21,7 +21,11 @@ import numpy as np
 from components.cartesian import distance_to_polyline
 from components.stepping import whole_steps
 
+from .errors import ScenarioError
 from .recording import signal_columns
+
+REQUIRED = ("reference", "measured", "torque")
+"""The [metrics] keys every metrics run needs; the others are optional."""
 
 PAPER_REDUCTION_PERCENT = {
     "peak_tracking_error_rad": [10.53, 41.18, 44.44],
@@ -93,6 +97,25 @@ class MetricsObserver:
     def _ratio(self, *signals) -> int:
         """Master steps between the rows where every one of ``signals`` is fresh."""
         return math.lcm(*(whole_steps(self._step(s), self.step_size) or 1 for s in signals))
+
+    def check(self, names, where: str = "<scenario>") -> None:
+        """Before the run: every signal the [metrics] table names is among the recorded ``names``, and the
+        reference and the measurement have as many elements; raises ScenarioError naming what is not."""
+        spec = self.spec
+        missing = [key for key in REQUIRED if key not in spec]
+        if missing:
+            raise ScenarioError(f"{where}: [metrics] needs {', '.join(missing)} (the recorded signals it compares)")
+        width = {}
+        for key in ("reference", "measured", "torque", "reference_acceleration", "reference_position", "position"):
+            for name in ([spec[key]] if isinstance(spec.get(key), str) else spec.get(key) or []):
+                try:
+                    width[key] = len(signal_columns(names, name))
+                except KeyError:
+                    raise ScenarioError(f"{where}: [metrics] {key} = {name!r} is not an output of any FMU "
+                                        f"(the recorded signals are {', '.join(names)})") from None
+        if width["reference"] != width["measured"]:
+            raise ScenarioError(f"{where}: [metrics] reference {spec['reference']!r} has {width['reference']} "
+                                f"elements, measured {spec['measured']!r} has {width['measured']}")
 
     def start(self, names, steps, fmu_steps=None):
         self.steps = {**(fmu_steps or {}), **self.steps}

@@ -11,7 +11,9 @@ run (docs/reliability.md).
 An observer has ``start(names, steps, fmu_steps)`` (column names, the number of master
 steps, each FMU instance's own communication step in s), ``chunk(k, t, rows)`` (step
 indices, times in s, rows) and ``finish(complete)``; the recorder flushes what it
-holds before ``finish``, also when the run fails or is interrupted.
+holds before ``finish``, also when the run fails or is interrupted. An observer may also
+have ``check(names, where)``, called before the FMUs are initialised, to refuse a scenario
+whose signals it cannot find.
 """
 from __future__ import annotations
 
@@ -61,6 +63,13 @@ class Recorder:
     def _new_chunk(self, k0: int) -> None:
         # flat float64 buffers, a new pair each chunk (observers may keep the arrays made of them)
         self._k0, self._t, self._values = k0, array("d"), array("d")
+
+    def check(self, names: list, where: str) -> None:
+        """Before the run: each observer that has ``check(names, where)`` checks the signals it will read
+        (raising ScenarioError, so that a scenario it cannot record stops before any step)."""
+        for obs in self.observers:
+            if hasattr(obs, "check"):
+                obs.check(list(names), where)
 
     def start(self, names: list, steps: int, fmu_steps: dict) -> None:
         """``steps``: the number of master steps the run will take (rows = steps + 1);

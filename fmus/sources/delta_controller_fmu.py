@@ -72,23 +72,35 @@ class DeltaController(BlockReals, Fmi2Slave):
     def setup_experiment(self, start_time, *args):
         self._time = float(start_time)
 
+    def _parameters(self) -> PIDGains:
+        """The gains of the parameters as they are set (raises for invalid ones)."""
+        limit = math.inf if self.torque_limit >= 1e30 else float(self.torque_limit)
+        return PIDGains(tuple(self.Kp), tuple(self.Ki), tuple(self.Kd), float(self.sample_time),
+                        float(self.derivative_filter), limit)
+
     def exit_initialization_mode(self):
         try:
-            limit = math.inf if self.torque_limit >= 1e30 else float(self.torque_limit)
-            self._gains = PIDGains(tuple(self.Kp), tuple(self.Ki), tuple(self.Kd), float(self.sample_time),
-                                   float(self.derivative_filter), limit)
+            self._gains = self._parameters()
         except Exception as exc:
             fail(self, "has invalid parameters", exc, self._time)
+
+    def _pid(self, gains):
+        error = [self.theta_ref[j] - self.theta[j] for j in range(3)]
+        return pid_step(gains, self._state, error, self.tau_ff)
 
     def _sample(self):
         """(tau, next state) of the PID at the current sample for the current inputs."""
         if self._next is None:
-            error = [self.theta_ref[j] - self.theta[j] for j in range(3)]
-            self._next = pid_step(self._gains, self._state, error, self.tau_ff)
+            self._next = self._pid(self._gains)
         return self._next
 
     def _output(self):
-        if self._gains is None or not self._fresh:   # the start value, or the torque of the last sample, held
+        if self._gains is None:      # initialisation mode: the first sample's torque for the inputs so far
+            try:
+                return self._pid(self._parameters())[0]
+            except Exception:        # invalid parameters: exitInitializationMode reports them
+                return self.tau
+        if not self._fresh:          # the torque of the last sample, held
             return self.tau
         return self._sample()[0]
 

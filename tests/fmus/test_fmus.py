@@ -78,6 +78,23 @@ def test_controller_equals_hand_computed_pid(fmu_paths):
             fmu.do_step(k * H, H)
 
 
+def test_controller_output_is_calculated_in_initialisation_mode(fmu_paths):
+    """tau is initial = calculated: read in initialisation mode it is the first sample's PID of the inputs
+    and parameters set so far (I_0 = e h, D_0 = 0), the same value after leaving it, held after the step."""
+    ref, meas, ff = [0.3, 0.2, 0.1], [0.25, 0.22, 0.1], [0.5, -0.5, 0.0]
+    e = np.subtract(ref, meas)
+    want = np.array([75.0, 50.0, 70.0]) * e + np.array([3.05, 4.05, 3.05]) * e * H + ff
+    with Fmu(fmu_paths["DeltaController"], "pid") as fmu:
+        fmu.instantiate(0.0)
+        fmu.set("Kp[2]", 50.0)
+        fmu.set_reals(fmu.refs(V3("theta_ref") + V3("theta") + V3("tau_ff")), ref + meas + ff)
+        np.testing.assert_allclose(fmu.get_reals(fmu.refs(V3("tau"))), want, rtol=1e-12, atol=1e-15)
+        fmu.exit_initialization()
+        np.testing.assert_allclose(fmu.get_reals(fmu.refs(V3("tau"))), want, rtol=1e-12, atol=1e-15)
+        fmu.do_step(0.0, H)
+        np.testing.assert_allclose(fmu.get_reals(fmu.refs(V3("tau"))), want, rtol=1e-12, atol=1e-15)
+
+
 def test_controller_declares_direct_feedthrough(fmu_paths):
     with Fmu(fmu_paths["DeltaController"], "pid") as fmu:
         deps = {u.variable.name: sorted(v.name for v in u.dependencies) for u in fmu.md.outputs}

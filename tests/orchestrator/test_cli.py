@@ -135,6 +135,9 @@ def test_fmu_failing_mid_run_is_reported_and_partial_results_kept(tmp_path, fmu_
     (('waypoints = ""', 'waypoints = "0,0,-0.45;0,0,-0.95"'), "out of reach"),
     (('fmu = "DeltaPlant"', 'fmu = "missing/Plant.fmu"'), "missing/Plant.fmu"),
     (('speed = 0.08', 'speed = 0.08\nnot_a_parameter = 1'), "not_a_parameter"),
+    (('measured = "plant.theta"', 'measured = "plant.phi"'), "[metrics] measured = 'plant.phi' is not an output"),
+    (('torque = "controller.tau"', ''), "[metrics] needs torque"),
+    (('measured = "plant.theta"', 'measured = "plant.x"'), "measured 'plant.x' has 1"),
 ])
 def test_bad_scenarios_stop_before_the_run(tmp_path, fmu_dir, capsys, edit, match):
     scenario = tmp_path / "bad.toml"

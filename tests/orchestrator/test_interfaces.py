@@ -41,6 +41,21 @@ def test_cli_takes_the_plant_interface(tmp_path, fmu_paths, capsys):
     assert len(err) == 1 and "has no modelExchange interface; it offers co_simulation" in err[0], err
 
 
+def test_plant_named_by_model_is_built_where_asked_and_run(tmp_path, fmu_paths, capsys):
+    """``--plant DeltaPlantNative3`` (a name, not a file) builds it into --fmu-dir and runs the star on it,
+    with the trajectory of the built FMU file given by path."""
+    fmu_dir = tmp_path / "fmus"
+    assert main(["run", "--stop-time", "0.05", "--plant", "DeltaPlantNative3", "--out", str(tmp_path / "a"),
+                 "--fmu-dir", str(fmu_dir)]) == 0
+    assert "building DeltaPlanner, DeltaController, DeltaPlantNative3" in capsys.readouterr().err
+    assert (fmu_dir / "DeltaPlantNative3.fmu").is_file()
+    assert main(["run", "--stop-time", "0.05", "--plant", str(fmu_paths["DeltaPlantNative3"]), "--out",
+                 str(tmp_path / "b"), "--fmu-dir", str(fmu_dir)]) == 0
+    assert (tmp_path / "a" / "results.csv").read_text() == (tmp_path / "b" / "results.csv").read_text()
+    assert main(["run", "--plant", "DeltaPlantNativ", "--out", str(tmp_path / "c"), "--fmu-dir", str(fmu_dir)]) == 2
+    assert "--plant DeltaPlantNativ: no such FMU file, nor one of our FMUs" in capsys.readouterr().err
+
+
 def test_a_failing_integration_names_the_fmu_the_solver_and_the_time(tmp_path, fmu_paths):
     text = DEFAULT_SCENARIO.read_text().replace('step_size_parameter = "sample_time"',
                                                 'step_size_parameter = "sample_time"\n'
