@@ -90,7 +90,8 @@ class Port:
         return self.contract == self.name and self.scale == 1.0 and self.offset == 0.0
 
 
-def _unit_of(var) -> str:
+def unit_of(var) -> str:
+    """The unit name a model variable declares (its own, else its declaredType's); "" when none."""
     unit = getattr(var, "unit", None)
     if not unit and getattr(var, "declaredType", None) is not None:
         unit = getattr(var.declaredType, "unit", None)
@@ -99,7 +100,7 @@ def _unit_of(var) -> str:
 
 def unit_conversion(md, var, si: str):
     """(scale, offset) from ``var``'s declared unit to the SI unit ``si``; raises ValueError saying why not."""
-    unit = _unit_of(var)
+    unit = unit_of(var)
     if not unit:
         return 1.0, 0.0
     defined = {u.name: u for u in (getattr(md, "unitDefinitions", None) or [])}

@@ -210,13 +210,19 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source)
 
 
+def read_toml(path, what: str) -> dict:
+    """A TOML file as data. Raises ScenarioError "<what> not found: <path>" when there is no such file, and
+    "<path>: not valid TOML: ..." when it does not parse."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{what} not found: {path}")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+
+
 def load_scenario(path=None) -> Scenario:
     """Read a scenario TOML file (default: the paper's star)."""
     path = Path(path) if path is not None else DEFAULT_SCENARIO
-    if not path.is_file():
-        raise ScenarioError(f"scenario file not found: {path}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return parse_scenario(data, str(path), path.parent)
+    return parse_scenario(read_toml(path, "scenario file"), str(path), path.parent)

@@ -49,7 +49,7 @@ from .contracts import CONTRACTS, SI_UNITS
 from .errors import ScenarioError
 from .fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
 from .master import _pairs, _parameters, _wire, fmu_steps
-from .ports import MappedFmu, Port, ports_for
+from .ports import MappedFmu, Port, ports_for, unit_of
 from .scenario import Scenario
 
 NAMESPACES = {
@@ -103,9 +103,8 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
             fmu = stack.enter_context(open_fmu(files[spec.name], spec.name, "co_simulation"))
             fmus[spec.name], ports[spec.name] = _mapped(scenario, spec, fmu)
         steps = fmu_steps(scenario, fmus)
-        _wire(scenario, fmus, steps)      # our master's checks of names and causalities
+        _, initial, _ = _wire(scenario, fmus, steps)      # our master's checks of names and causalities
         links = _pairs(fmus, scenario.connections)
-        initial = _pairs(fmus, scenario.initial)
         linked = _initial_values(scenario, fmus, steps, initial)
     sources = _archive_names(files)
     components = tuple(Component(spec.name, sources[spec.name], steps[spec.name],
@@ -115,11 +114,12 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
     connections = [_connection(ports, ia, x, ib, y) for ia, x, ib, y in links]
     members = {"SystemStructure.ssd": _xml(_ssd(scenario, fmus, ports, components, connections))}
     members.update({_ssv_name(c.name): _xml(_ssv(c.name, c.values)) for c in components if c.values})
-    members[SYSTEM_SSV] = _xml(_ssv("parameters", _fmpy_values(fmus, components)))
+    fmpy_values = _fmpy_values(fmus, components)
+    members[SYSTEM_SSV] = _xml(_ssv("parameters", fmpy_values))
     _write(out, members, {sources[i]: files[i] for i in files})
     return Export(out, components, len(connections), sum(c[4] is not None for c in connections),
                   scenario.start_time, scenario.stop_time, scenario.step_size,
-                  _fmpy_limits(scenario, fmus, components, connections))
+                  _fmpy_limits(scenario, components, connections, fmpy_values))
 
 
 def fmpy_call(export: Export) -> str:
@@ -266,13 +266,6 @@ def _number(value: float) -> str:
     return repr(float(value))
 
 
-def _unit_name(var) -> str:
-    unit = getattr(var, "unit", None)
-    if not unit and getattr(var, "declaredType", None) is not None:
-        unit = getattr(var.declaredType, "unit", None)
-    return unit or ""
-
-
 def _connector_units(scenario: Scenario, fmus: dict, ports: dict) -> dict:
     """{(instance, FMU variable): unit name}: the unit the FMU declares, else its contract's SI unit."""
     units = {}
@@ -281,8 +274,8 @@ def _connector_units(scenario: Scenario, fmus: dict, ports: dict) -> dict:
             for element in variable.elements:
                 units[spec.name, _port(ports[spec.name], element).name] = variable.unit
         for var in fmus[spec.name].md.modelVariables:
-            if _unit_name(var):
-                units[spec.name, var.name] = _unit_name(var)
+            if unit_of(var):
+                units[spec.name, var.name] = unit_of(var)
     return units
 
 
@@ -372,8 +365,9 @@ def _fmpy_values(fmus: dict, components) -> dict:
     return out
 
 
-def _fmpy_limits(scenario: Scenario, fmus: dict, components, connections) -> tuple:
-    """What fmpy.ssp.simulate_ssp 0.3.32 (fmpy/ssp/simulation.py) cannot do with this archive."""
+def _fmpy_limits(scenario: Scenario, components, connections, fmpy_values: dict) -> tuple:
+    """What fmpy.ssp.simulate_ssp 0.3.32 (fmpy/ssp/simulation.py) cannot do with this archive
+    (``fmpy_values``: what :func:`_fmpy_values` gives it)."""
     limits = []
     if any(c[4] is not None for c in connections):
         limits.append("it applies no LinearTransformation (units and port maps): values cross unconverted")
@@ -381,7 +375,7 @@ def _fmpy_limits(scenario: Scenario, fmus: dict, components, connections) -> tup
     if rates:
         limits.append("it runs every FMU at one step, ignoring the StepSizeHint of "
                       + ", ".join(f"{n} ({s!r} s)" for n, s in rates.items()))
-    for name, (kind, value) in _fmpy_values(fmus, components).items():
+    for name, (kind, value) in fmpy_values.items():
         if kind == "String":
             limits.append(f"it cannot set the String {name} = {value!r} (it raises 'Unsupported type: String')")
         elif kind == "Boolean" and not value:

@@ -40,11 +40,9 @@ import json
 import math
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 import tomllib
 from dataclasses import dataclass
@@ -54,8 +52,8 @@ from fmus import BUILT_IN
 
 from .errors import ScenarioError
 from .master import CosimError
-from .process import leave, write_file
-from .scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario
+from .process import leave, remove_folder, temporary_folder, write_file
+from .scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario, read_toml
 
 SPEC_KEYS = ("scenario", "stop_time", "timeout", "grid", "random")
 RANDOM_KEYS = ("samples", "seed")
@@ -163,13 +161,7 @@ class SweepSpec:
     @classmethod
     def load(cls, path) -> "SweepSpec":
         path = Path(path)
-        if not path.is_file():
-            raise ScenarioError(f"sweep spec not found: {path}")
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-        return cls.parse(data, str(path), path.parent)
+        return cls.parse(read_toml(path, "sweep spec"), str(path), path.parent)
 
     @classmethod
     def parse(cls, data: dict, source: str = "<spec>", base_dir: Path = None) -> "SweepSpec":
@@ -264,16 +256,16 @@ def _start_value(var):
     return start
 
 
-def check(spec: SweepSpec, scenario, fmu_files: dict) -> dict:
+def check(spec: SweepSpec, scenario, fmu_files: dict) -> tuple:
     """Check every swept name and value against the scenario and its FMUs' model descriptions, before any run.
 
-    ``fmu_files``: {instance: FMU path}. Returns {name: the value a run that does not sweep it uses}.
-    Raises :class:`ScenarioError` naming the parameter.
+    ``fmu_files``: {instance: FMU path}. Returns ({name: the value a run that does not sweep it uses},
+    {name: its FMI type}). Raises :class:`ScenarioError` naming the parameter.
     """
     from .fmu import read_fmu_file
 
     instances = {s.name: s for s in scenario.fmus}
-    variables, base = {}, {}
+    variables, base, kinds = {}, {}, {}
     for name in spec.names:
         instance, parameter = _split_name(name, spec.source)
         if instance not in instances:
@@ -301,7 +293,8 @@ def check(spec: SweepSpec, scenario, fmu_files: dict) -> dict:
                                     f"{var.type} parameter {name!r} (give {_TYPES.get(var.type, 'a value')})")
         own = instances[instance].parameters
         base[name] = own[parameter] if parameter in own else _start_value(var)
-    return base
+        kinds[name] = var.type
+    return base, kinds
 
 
 def _document(scenario_path: Path) -> dict:
@@ -406,7 +399,7 @@ def run_task(index: int, document: dict, fmus: dict, timeout=None) -> dict:
     """
     import socket
 
-    folder = Path(tempfile.mkdtemp(prefix=f"delta-sweep-{index}-"))
+    folder = Path(temporary_folder(f"delta-sweep-{index}-"))
     try:
         for name, data in fmus.items():
             (folder / name).write_bytes(data)
@@ -436,7 +429,7 @@ def run_task(index: int, document: dict, fmus: dict, timeout=None) -> dict:
         return {"index": index, "exit_code": code, "status": status, "metrics": metrics, "wall_time_s": wall,
                 "host": socket.gethostname()}
     finally:
-        shutil.rmtree(folder, ignore_errors=True)
+        remove_folder(str(folder))
 
 
 def run_main(argv=None) -> int:
@@ -594,7 +587,7 @@ class SweepProgress:
             bar.stream.write(("\n" if bar.every == 1 else "") + f"sweep: run {index} failed: {status}\n")
             bar.shown = -1   # redraw the bar below the failure
         pct = 100 * self.done // max(self.total, 1)
-        if pct // bar.every == bar.shown // bar.every and self.done != self.total and status == "ok":
+        if pct // bar.every == bar.shown // bar.every and self.done != self.total:
             return
         bar.shown = pct
         line = (f"sweep [{'#' * (pct // 4)}{'-' * (25 - pct // 4)}] {pct:3d}% run {self.done}/{self.total}"
@@ -623,17 +616,11 @@ def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     """Build our FMUs, check the spec against the scenario and the FMUs, and make every run's scenario
     (each one parsed as a scenario, so a bad one stops the sweep before any run)."""
     from .cli import _fmu_paths
-    from .fmu import read_fmu_file
 
     scenario = load_scenario(spec.scenario)
     built = _fmu_paths(fmu_dir, scenario)
     where = {s.name: Path(built[s.fmu]) if s.fmu in built else Path(s.fmu) for s in scenario.fmus}
-    base = check(spec, scenario, where)
-    kinds = {}
-    for name in spec.names:
-        instance, parameter = name.split(".", 1)
-        md = read_fmu_file(where[instance], scenario.fmu(instance).interface)[0]
-        kinds[name] = next(v.type for v in md.modelVariables if v.name == parameter)
+    base, kinds = check(spec, scenario, where)
     local = _document(spec.scenario)
     files, shipped_name = {}, {}
     for spec_ in scenario.fmus:
@@ -652,7 +639,7 @@ def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     documents, shipped = [], []
     for run in runs:
         doc = run_document(local, run, spec.stop_time)
-        parse_scenario(copy.deepcopy(doc), f"{spec.source}: run {run.index} ({_describe(run)})",
+        parse_scenario(doc, f"{spec.source}: run {run.index} ({_describe(run)})",
                        Path(spec.scenario).parent)
         documents.append(doc)
         shipped.append(run_document(shipped_base, run, spec.stop_time))
