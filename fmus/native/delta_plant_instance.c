@@ -34,8 +34,8 @@ static void set_defaults(dp_state *s) {
     strcpy(s->passive_link_split, DP_PASSIVE_LINK_SPLIT_START);
 }
 
-dp_instance *dp_new(const char *model_name, const char *instance_name, int model_exchange, int logging_on,
-                    dp_log_fn log, void *log_context) {
+dp_instance *dp_new(const char *model_name, const char *instance_name, int logging_on, dp_log_fn log,
+                    void *log_context) {
     dp_instance *inst = calloc(1, sizeof *inst);
     if (!inst) return NULL;
     const char *name = instance_name ? instance_name : "";
@@ -46,7 +46,6 @@ dp_instance *dp_new(const char *model_name, const char *instance_name, int model
     }
     strcpy(inst->instance_name, name);
     inst->model_name = model_name;
-    inst->model_exchange = model_exchange;
     inst->logging_on = logging_on;
     inst->log = log;
     inst->log_context = log_context;
@@ -73,6 +72,14 @@ dp_status dp_no_such_variable(const dp_instance *inst, const char *type, unsigne
     dp_log(inst, DP_ERROR, "%s '%s': there is no %s variable with value reference %u", inst->model_name,
            inst->instance_name, type, vr);
     return DP_ERROR;
+}
+
+/* r[x, y, z] = p (m), which agrees with r[theta] from now on. */
+static void store_position(dp_state *s, const double p[3]) {
+    s->r[DP_VR_x] = p[0];
+    s->r[DP_VR_y] = p[1];
+    s->r[DP_VR_z] = p[2];
+    s->position_valid = 1;
 }
 
 static void format_vector(const double v[3], char *buf, size_t n) {
@@ -120,10 +127,7 @@ static int initialise_state(dp_state *s, char *msg, size_t n) {
         snprintf(msg, n, "joint angles theta = %s rad do not close the kinematic chains (no assembly)", v);
         return 1;
     }
-    s->r[DP_VR_x] = p_out[0];
-    s->r[DP_VR_y] = p_out[1];
-    s->r[DP_VR_z] = p_out[2];
-    s->position_valid = 1;
+    store_position(s, p_out);
     s->derivatives_valid = 0;
     return 0;
 }
@@ -155,10 +159,7 @@ static dp_status update_position(dp_instance *inst) {
                inst->model_name, inst->instance_name, s->time, failure_text(st, theta, why, sizeof why));
         return DP_DISCARD;
     }
-    s->r[DP_VR_x] = p[0];
-    s->r[DP_VR_y] = p[1];
-    s->r[DP_VR_z] = p[2];
-    s->position_valid = 1;
+    store_position(s, p);
     return DP_OK;
 }
 
@@ -180,6 +181,14 @@ static dp_status update_derivatives(dp_instance *inst) {
     }
     s->derivatives_valid = 1;
     return DP_OK;
+}
+
+/* DP_OK before the end of initialization, else an error: the parameter `name` is fixed. */
+static dp_status require_before_running(const dp_instance *inst, const char *name) {
+    if (inst->s.phase == DP_INSTANTIATED || inst->s.phase == DP_INITIALIZATION) return DP_OK;
+    dp_log(inst, DP_ERROR, "%s '%s': %s is a fixed parameter: it can only be set before the end of initialization",
+           inst->model_name, inst->instance_name, name);
+    return DP_ERROR;
 }
 
 static int is_calculated(unsigned vr) {
@@ -230,11 +239,7 @@ dp_status dp_set_real(dp_instance *inst, unsigned vr, double value) {
     dp_state *s = &inst->s;
     switch (dp_var_kinds[vr]) {
     case DP_KIND_PARAMETER:
-        if (s->phase != DP_INSTANTIATED && s->phase != DP_INITIALIZATION) {
-            dp_log(inst, DP_ERROR, "%s '%s': %s is a fixed parameter: it can only be set before the end of "
-                   "initialization", inst->model_name, inst->instance_name, dp_var_names[vr]);
-            return DP_ERROR;
-        }
+        if (require_before_running(inst, dp_var_names[vr]) != DP_OK) return DP_ERROR;
         s->r[vr] = value;
         return DP_OK;
     case DP_KIND_INPUT:
@@ -255,18 +260,14 @@ dp_status dp_set_real(dp_instance *inst, unsigned vr, double value) {
 }
 
 dp_status dp_get_integer(dp_instance *inst, unsigned vr, int *value) {
-    if (vr != DP_VR_substeps || dp_var_kinds[vr] == DP_KIND_NONE) return dp_no_such_variable(inst, "Integer", vr);
+    if (vr != DP_VR_substeps) return dp_no_such_variable(inst, "Integer", vr);
     *value = inst->s.substeps;
     return DP_OK;
 }
 
 dp_status dp_set_integer(dp_instance *inst, unsigned vr, int value) {
-    if (vr != DP_VR_substeps || dp_var_kinds[vr] == DP_KIND_NONE) return dp_no_such_variable(inst, "Integer", vr);
-    if (inst->s.phase != DP_INSTANTIATED && inst->s.phase != DP_INITIALIZATION) {
-        dp_log(inst, DP_ERROR, "%s '%s': substeps is a fixed parameter: it can only be set before the end of "
-               "initialization", inst->model_name, inst->instance_name);
-        return DP_ERROR;
-    }
+    if (vr != DP_VR_substeps) return dp_no_such_variable(inst, "Integer", vr);
+    if (require_before_running(inst, dp_var_names[vr]) != DP_OK) return DP_ERROR;
     inst->s.substeps = value;
     return DP_OK;
 }
@@ -283,11 +284,7 @@ dp_status dp_get_string(dp_instance *inst, unsigned vr, const char **value) {
 
 dp_status dp_set_string(dp_instance *inst, unsigned vr, const char *value) {
     if (!is_string(vr)) return dp_no_such_variable(inst, "String", vr);
-    if (inst->s.phase != DP_INSTANTIATED && inst->s.phase != DP_INITIALIZATION) {
-        dp_log(inst, DP_ERROR, "%s '%s': %s is a fixed parameter: it can only be set before the end of "
-               "initialization", inst->model_name, inst->instance_name, dp_var_names[vr]);
-        return DP_ERROR;
-    }
+    if (require_before_running(inst, dp_var_names[vr]) != DP_OK) return DP_ERROR;
     if (!value) {
         dp_log(inst, DP_ERROR, "%s '%s': %s cannot be set to NULL", inst->model_name, inst->instance_name,
                dp_var_names[vr]);
@@ -366,10 +363,7 @@ dp_status dp_do_step(dp_instance *inst, double t, double h) {
     }
     memcpy(&s->r[DP_VR_theta_1], theta, sizeof theta);
     memcpy(&s->r[DP_VR_omega_1], omega, sizeof omega);
-    s->r[DP_VR_x] = p[0];
-    s->r[DP_VR_y] = p[1];
-    s->r[DP_VR_z] = p[2];
-    s->position_valid = 1;
+    store_position(s, p);
     s->derivatives_valid = 0;
     s->time = t + h;
     return DP_OK;
@@ -434,11 +428,26 @@ dp_status dp_get_nominals(dp_instance *inst, double x[], size_t nx) {
 
 static const char magic[8] = {'D', 'P', 'N', 'A', 'T', 'I', 'V', '2'}; /* 2: with passive_link_split */
 
-dp_state *dp_state_copy(const dp_instance *inst) {
+dp_status dp_state_get(const dp_instance *inst, void **state) {
+    if (!state) return DP_ERROR;
+    if (*state) { /* re-use a state the environment passes back */
+        *(dp_state *)*state = inst->s;
+        return DP_OK;
+    }
     dp_state *copy = malloc(sizeof *copy);
-    if (copy) *copy = inst->s;
-    else dp_log(inst, DP_ERROR, "%s '%s': out of memory for an FMU state", inst->model_name, inst->instance_name);
-    return copy;
+    if (!copy) {
+        dp_log(inst, DP_ERROR, "%s '%s': out of memory for an FMU state", inst->model_name, inst->instance_name);
+        return DP_ERROR;
+    }
+    *copy = inst->s;
+    *state = copy;
+    return DP_OK;
+}
+
+void dp_state_free(void **state) {
+    if (!state) return;
+    free(*state);
+    *state = NULL;
 }
 
 dp_status dp_state_restore(dp_instance *inst, const dp_state *state) {
@@ -465,19 +474,21 @@ dp_status dp_serialize(const dp_instance *inst, const dp_state *state, unsigned 
     return DP_OK;
 }
 
-dp_state *dp_deserialize(const dp_instance *inst, const unsigned char *buffer, size_t size) {
+dp_status dp_state_deserialize(const dp_instance *inst, const unsigned char *buffer, size_t size, void **state) {
     unsigned n = 0;
     if (size == dp_serialized_size()) memcpy(&n, buffer + sizeof magic, sizeof n);
     if (size != dp_serialized_size() || memcmp(buffer, magic, sizeof magic) != 0 || n != sizeof(dp_state)) {
         dp_log(inst, DP_ERROR, "%s '%s': the serialized FMU state (%zu bytes) was not written by this FMU",
                inst->model_name, inst->instance_name, size);
-        return NULL;
+        return DP_ERROR;
     }
-    dp_state *state = malloc(sizeof *state);
-    if (!state) {
+    dp_state *copy = malloc(sizeof *copy);
+    if (!copy) {
         dp_log(inst, DP_ERROR, "%s '%s': out of memory for an FMU state", inst->model_name, inst->instance_name);
-        return NULL;
+        return DP_ERROR;
     }
-    memcpy(state, buffer + sizeof magic + sizeof n, sizeof *state);
-    return state;
+    memcpy(copy, buffer + sizeof magic + sizeof n, sizeof *copy);
+    free(*state);
+    *state = copy;
+    return DP_OK;
 }

@@ -47,14 +47,13 @@ typedef struct {
     dp_state s;
     const char *model_name;
     char *instance_name;
-    int model_exchange;
     int logging_on;
     dp_log_fn log;
     void *log_context;
 } dp_instance;
 
-dp_instance *dp_new(const char *model_name, const char *instance_name, int model_exchange, int logging_on,
-                    dp_log_fn log, void *log_context);
+dp_instance *dp_new(const char *model_name, const char *instance_name, int logging_on, dp_log_fn log,
+                    void *log_context);
 void dp_free(dp_instance *inst);
 void dp_reset(dp_instance *inst);
 void dp_log(const dp_instance *inst, dp_status status, const char *format, ...);
@@ -86,16 +85,18 @@ dp_status dp_get_states(dp_instance *inst, double x[], size_t nx);
 dp_status dp_get_derivatives(dp_instance *inst, double dx[], size_t nx);
 dp_status dp_get_nominals(dp_instance *inst, double x[], size_t nx);
 
-/* FMU state: a copy of dp_state; serialised as a tagged byte string. */
-dp_state *dp_state_copy(const dp_instance *inst);
+/* FMU state: a copy of dp_state; serialised as a tagged byte string. *state is an fmi2FMUstate or
+ * fmi3FMUState (void *): NULL or a state that dp_state_get or dp_state_deserialize made. */
+dp_status dp_state_get(const dp_instance *inst, void **state); /* into *state, or a new copy when NULL */
 dp_status dp_state_restore(dp_instance *inst, const dp_state *state);
+void dp_state_free(void **state);                               /* and *state = NULL; state may be NULL */
 size_t dp_serialized_size(void);
 dp_status dp_serialize(const dp_instance *inst, const dp_state *state, unsigned char *buffer, size_t size);
-dp_state *dp_deserialize(const dp_instance *inst, const unsigned char *buffer, size_t size);
+/* a new state from buffer into *state (the one it held is freed); *state is unchanged on error */
+dp_status dp_state_deserialize(const dp_instance *inst, const unsigned char *buffer, size_t size, void **state);
 
 /* A phase check: DP_OK, or an error naming the function. */
 dp_status dp_require(const dp_instance *inst, int allowed_phases_mask, const char *function);
 #define DP_IN(phase) (1 << (phase))
-#define DP_ANY_PHASE 0x1f
 
 #endif

@@ -21,18 +21,25 @@ typedef struct {
 #define PLANT(c) ((Plant *)(c))
 #define DP(c) (PLANT(c)->dp)
 
-static void logger(void *context, dp_status status, const char *category, const char *message) {
-    Plant *p = context;
-    if (!p->cb.logger) return;
-    /* the message is a printf format for the environment: escape '%' */
+/* Every text for the environment's logger goes through here. Its message is a printf format, so the
+ * text is passed with each '%' doubled and no arguments: some hosts (fmpy's Python logger) cannot read
+ * variadic arguments. */
+static void log_text(const fmi2CallbackFunctions *cb, fmi2String instance_name, fmi2Status status,
+                     fmi2String category, const char *text) {
+    if (!cb->logger) return;
     char escaped[2048];
     size_t j = 0;
-    for (size_t i = 0; message[i] && j + 2 < sizeof escaped; i++) {
-        if (message[i] == '%') escaped[j++] = '%';
-        escaped[j++] = message[i];
+    for (size_t i = 0; text[i] && j + 2 < sizeof escaped; i++) {
+        if (text[i] == '%') escaped[j++] = '%';
+        escaped[j++] = text[i];
     }
     escaped[j] = '\0';
-    p->cb.logger(p->cb.componentEnvironment, p->dp->instance_name, (fmi2Status)status, category, escaped);
+    cb->logger(cb->componentEnvironment, instance_name, status, category, escaped);
+}
+
+static void logger(void *context, dp_status status, const char *category, const char *message) {
+    Plant *p = context;
+    log_text(&p->cb, p->dp->instance_name, (fmi2Status)status, category, message);
 }
 
 static int is_me(fmi2Component c) { return PLANT(c)->type == fmi2ModelExchange; }
@@ -86,21 +93,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     const char *name = instanceName ? instanceName : "";
     if (!functions || (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation)) return NULL;
     if (!fmuGUID || strcmp(fmuGUID, DP_TOKEN) != 0) {
-        if (functions->logger) {
-            /* the text itself, not a format with arguments: some hosts (fmpy's Python logger) cannot
-             * read variadic arguments; a '%' in the GUIDs would only be shown, not formatted */
-            char text[512];
-            snprintf(text, sizeof text, "%s '%s': wrong GUID %s; this binary has %s", DP_MODEL_NAME, name,
-                     fmuGUID ? fmuGUID : "(null)", DP_TOKEN);
-            functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", text);
-        }
+        char text[512];
+        snprintf(text, sizeof text, "%s '%s': wrong GUID %s; this binary has %s", DP_MODEL_NAME, name,
+                 fmuGUID ? fmuGUID : "(null)", DP_TOKEN);
+        log_text(functions, name, fmi2Error, "logStatusError", text);
         return NULL;
     }
     Plant *p = calloc(1, sizeof *p);
     if (!p) return NULL;
     p->cb = *functions;
     p->type = fmuType;
-    p->dp = dp_new(DP_MODEL_NAME, name, fmuType == fmi2ModelExchange, loggingOn ? 1 : 0, logger, p);
+    p->dp = dp_new(DP_MODEL_NAME, name, loggingOn ? 1 : 0, logger, p);
     if (!p->dp) {
         free(p);
         return NULL;
@@ -203,13 +206,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 /* ---- FMU state: the whole instance state (time, states, inputs, parameters, phase) ---- */
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    if (!FMUstate) return fmi2Error;
-    if (*FMUstate) { /* re-use a state the environment passes back */
-        *(dp_state *)*FMUstate = DP(c)->s;
-        return fmi2OK;
-    }
-    *FMUstate = dp_state_copy(DP(c));
-    return *FMUstate ? fmi2OK : fmi2Error;
+    return (fmi2Status)dp_state_get(DP(c), FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
@@ -218,10 +215,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     (void)c;
-    if (FMUstate) {
-        free(*FMUstate);
-        *FMUstate = NULL;
-    }
+    dp_state_free(FMUstate);
     return fmi2OK;
 }
 
@@ -238,11 +232,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
-    dp_state *state = dp_deserialize(DP(c), (const unsigned char *)serializedState, size);
-    if (!state) return fmi2Error;
-    free(*FMUstate);
-    *FMUstate = state;
-    return fmi2OK;
+    return (fmi2Status)dp_state_deserialize(DP(c), (const unsigned char *)serializedState, size, FMUstate);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,

@@ -19,6 +19,7 @@ typedef struct {
 
 #define DP(i) (((Plant *)(i))->dp)
 
+/* FMI 3.0: the message is plain text (not a printf format), so it is passed as it is. */
 static void logger(void *context, dp_status status, const char *category, const char *message) {
     Plant *p = context;
     if (p->log_message) p->log_message(p->environment, (fmi3Status)status, category, message);
@@ -84,7 +85,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     if (!p) return NULL;
     p->environment = instanceEnvironment;
     p->log_message = logMessage;
-    p->dp = dp_new(DP_MODEL_NAME, instanceName, 0, loggingOn ? 1 : 0, logger, p);
+    p->dp = dp_new(DP_MODEL_NAME, instanceName, loggingOn ? 1 : 0, logger, p);
     if (!p->dp) {
         free(p);
         return NULL;
@@ -304,13 +305,7 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 /* ---- FMU state: the whole instance state (time, states, inputs, parameters, phase) ---- */
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    if (!FMUState) return fmi3Error;
-    if (*FMUState) {
-        *(dp_state *)*FMUState = DP(instance)->s;
-        return fmi3OK;
-    }
-    *FMUState = dp_state_copy(DP(instance));
-    return *FMUState ? fmi3OK : fmi3Error;
+    return (fmi3Status)dp_state_get(DP(instance), FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
@@ -319,10 +314,7 @@ fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     (void)instance;
-    if (FMUState) {
-        free(*FMUState);
-        *FMUState = NULL;
-    }
+    dp_state_free(FMUState);
     return fmi3OK;
 }
 
@@ -340,11 +332,7 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
-    dp_state *state = dp_deserialize(DP(instance), serializedState, size);
-    if (!state) return fmi3Error;
-    free(*FMUState);
-    *FMUState = state;
-    return fmi3OK;
+    return (fmi3Status)dp_state_deserialize(DP(instance), serializedState, size, FMUState);
 }
 
 /* ---- Partial derivatives (not provided) ---- */
