@@ -60,15 +60,8 @@ class JointLoop:
 
 def linearise(params: RobotParameters, theta0, dtheta: float = 1e-6):
     """Per-joint inertia J_i = M_ii (kg*m^2) and gravity stiffness k_i (N*m/rad) at theta0 (rad)."""
-    theta0 = np.asarray(theta0, dtype=float)
-    inertia = np.diag(mass_matrix(params, theta0)).copy()
-    stiffness = np.empty(3)
-    for i in range(3):
-        step = np.zeros(3)
-        step[i] = dtheta
-        stiffness[i] = (holding_torque(params, theta0 + step)[i]
-                        - holding_torque(params, theta0 - step)[i]) / (2.0 * dtheta)
-    return inertia, stiffness
+    mass, stiffness = linearise_coupled(params, theta0, dtheta)
+    return np.diag(mass).copy(), np.diag(stiffness).copy()
 
 
 def pid_transfer_functions(kp: float, ki: float, kd: float, h: float, plant_step: float = None):

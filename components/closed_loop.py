@@ -67,7 +67,7 @@ class Reference:
         the planner FMU publishes every step, without building arrays only to take them apart."""
         params = self.params
         if self.mode == "combined":
-            theta, omega, alpha, _ = (q.tolist() for q in self.joint.evaluate(t))
+            theta, omega, alpha = (q.tolist() for q in self.joint.evaluate(t)[:3])
             p = list(self._model.position(theta))
         else:
             p, v, a = self.cartesian.evaluate(t)
@@ -106,10 +106,10 @@ def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, sto
     out = {k: np.empty((n + 1, 3)) for k in ("theta_ref", "theta", "omega", "tau")}
     out["time"] = t0 + h * np.arange(n + 1)
     for k in range(n + 1):
-        ref = reference(t0 + k * h)
-        error = [ref.theta[j] - theta[j] for j in range(3)]
-        tau, next_state = pid_step(gains, state, error, ref.tau_ff)
-        out["theta_ref"][k], out["theta"][k], out["omega"][k], out["tau"][k] = ref.theta, theta, omega, tau
+        theta_ref, _, _, _, tau_ff = reference.lists(t0 + k * h)
+        error = [theta_ref[j] - theta[j] for j in range(3)]
+        tau, next_state = pid_step(gains, state, error, tau_ff)
+        out["theta_ref"][k], out["theta"][k], out["omega"][k], out["tau"][k] = theta_ref, theta, omega, tau
         if k < n:
             state = next_state
             theta, omega = model.rk4_step(theta, omega, (applied or tau) if delayed else tau, h, substeps)

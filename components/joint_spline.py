@@ -102,10 +102,7 @@ class JointPlan:
             theta = self.samples[0] if t <= self.times[0] else self.samples[-1]
             # outside the plan the robot holds still at the end sample
             return theta.copy(), np.zeros(3), np.zeros(3), np.zeros(3)
-        i = bisect.bisect_right(self._breaks, t) - 1
-        dt = t - self._breaks[i]
-        powers = np.array([1.0, dt, dt * dt, dt ** 3, dt ** 4, dt ** 5])
-        out = powers @ self._coef[i]                  # (4, 3)
+        out = self.parameter_derivatives(t)           # (4, 3); inside the plan nothing is clamped
         return out[0], out[1], out[2], out[3]
 
     def parameter_derivatives(self, s: float) -> np.ndarray:

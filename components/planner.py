@@ -146,16 +146,19 @@ class PlannerSettings:
         (eqs. 28-33).
         """
         plan = self.cartesian_plan(t_start)
-        n, deviation = int(self.samples_per_segment), 0.0
+        n, deviation, chosen = int(self.samples_per_segment), 0.0, None
         if self.path_tolerance > 0.0:
             chosen = samples_for_tolerance(self.robot, plan, float(self.path_tolerance), self.ends)
             n, deviation = chosen.samples_per_segment, chosen.deviation
-        times, points, segments = plan.interpolation_points(n)
-        try:
-            samples = inverse_kinematics(self.robot, points)
-        except WorkspaceError as exc:
-            raise _where(exc, plan.waypoints, segments, n) from None
-        joint = JointPlan.from_samples(times, samples, self.ends) if self.mode == "combined" else None
+        if chosen is not None and self.mode == "combined":
+            joint = chosen.plan                  # its samples were reached: they were planned
+        else:
+            times, points, segments = plan.interpolation_points(n)
+            try:
+                samples = inverse_kinematics(self.robot, points)
+            except WorkspaceError as exc:
+                raise _where(exc, plan.waypoints, segments, n) from None
+            joint = JointPlan.from_samples(times, samples, self.ends) if self.mode == "combined" else None
         if joint is not None and not deviation:
             deviation = path_deviation(self.robot, joint, plan.waypoints)
         limits = self.joint_limits()

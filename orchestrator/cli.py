@@ -114,8 +114,7 @@ def recording_observers(scenario, csv_path: Path, every: int = 1):
     settings = _planner_settings(scenario)
     mode = settings.mode if settings is not None else ""
     waypoints = settings.waypoint_array() if settings is not None else None
-    observers = [CsvWriter(csv_path, every, background=True), MetricsObserver(scenario.metrics, scenario.step_size,
-                                                                             mode, waypoints),
+    observers = [CsvWriter(csv_path, every), MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints),
                  PlotData(scenario.metrics, scenario.step_size)]
     return observers, mode, waypoints
 
@@ -218,9 +217,10 @@ def cmd_compare(args):
     doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,
            "paper": {"reduction_percent": PAPER_REDUCTION_PERCENT}}
     write_file(out / "comparison.json", json.dumps(doc, indent=2) + "\n")
-    write_file(out / "comparison.md", _comparison_table(metrics, reduction))
+    table = _comparison_table(metrics, reduction)
+    write_file(out / "comparison.md", table)
     comparison_plots(runs, scenario.metrics, out)
-    print(_comparison_table(metrics, reduction))
+    print(table)
     print(f"written to {out}/ (comparison.json, comparison.md, compare_*.png, cartesian/, combined/)")
 
 
@@ -246,16 +246,21 @@ def _comparison_table(metrics, reduction) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _own_step(scenario, instance: str, fmu_dir) -> float:
-    """An instance's communication step (s): the scenario's, else the fixed step its FMU declares, else the master's."""
+def _own_steps(scenario, instances, fmu_dir) -> list:
+    """The instances' communication steps (s) (:meth:`FmuSpec.step`); FMU files are read (and ours
+    built) only for an instance whose step the scenario does not give."""
     from .fmu import declared_fixed_step, read_fmu_file
 
-    spec = scenario.fmu(instance)
-    if spec.step_size is not None:
-        return spec.step_size
-    path = _fmu_paths(fmu_dir, scenario)[spec.fmu] if spec.fmu in scenario.built_in else spec.fmu
-    fixed = declared_fixed_step(read_fmu_file(path, spec.interface)[0], spec.interface)
-    return scenario.step_size if fixed is None else fixed
+    paths, steps = None, []
+    for instance in instances:
+        spec, fixed = scenario.fmu(instance), None
+        if spec.step_size is None:
+            if spec.fmu in scenario.built_in and paths is None:
+                paths = _fmu_paths(fmu_dir, scenario)
+            path = paths[spec.fmu] if spec.fmu in scenario.built_in else spec.fmu
+            fixed = declared_fixed_step(read_fmu_file(path, spec.interface)[0], spec.interface)
+        steps.append(spec.step(scenario.step_size, fixed))
+    return steps
 
 
 def cmd_analyze(args):
@@ -274,7 +279,7 @@ def cmd_analyze(args):
 
     scenario = load_scenario(args.scenario)
     c = scenario.fmu("controller").parameters
-    h_pid, h_plant = _own_step(scenario, "controller", args.fmu_dir), _own_step(scenario, "plant", args.fmu_dir)
+    h_pid, h_plant = _own_steps(scenario, ("controller", "plant"), args.fmu_dir)
     try:
         settings = PlannerSettings.from_parameters(scenario.fmu("planner").parameters)
         default = PIDGains()

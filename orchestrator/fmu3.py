@@ -10,7 +10,9 @@ variables only (the contract's ``theta[1]`` ..., not FMI 3.0 arrays).
 """
 from __future__ import annotations
 
-from fmpy.fmi3 import FMU3Slave, fmi3Float64, fmi3ValueReference
+from ctypes import byref
+
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 
 from .fmu import _LABELS, Fmu, FmuError, FmuFileError
 
@@ -41,6 +43,10 @@ class Fmu3(Fmu):
             raise FmuFileError(self.path, "fmi3InstantiateCoSimulation failed (returned NULL)"
                                           + (f": {said}" if said else "")) from None
         self._instantiated = True
+        # the raw fmi3DoStep with its four out-arguments built once (it is called every step)
+        self._do_step = self._raw("fmi3DoStep")
+        self._step_out = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+        self._step_refs = tuple(byref(x) for x in self._step_out)
         self._call("fmi3EnterInitializationMode", self._slave.enterInitializationMode, None, start_time, stop_time)
 
     def exit_initialization(self):
@@ -95,10 +101,13 @@ class Fmu3(Fmu):
 
     def do_step(self, t: float, h: float):
         self.time = t
-        _, terminate, early, last = self._call("fmi3DoStep", self._slave.doStep, t, h)
-        if terminate or early:
-            raise FmuError(self.name, "fmi3DoStep", t, "the FMU asked to terminate" if terminate else
-                           f"it returned early at t = {last:.6g} s", self.log)
+        status = self._do_step(self._slave.component, t, h, True, *self._step_refs)  # noSetFMUStatePrior...
+        if status > 1:
+            self._check("fmi3DoStep", status)
+        _, terminate, early, last = self._step_out
+        if terminate.value or early.value:
+            raise FmuError(self.name, "fmi3DoStep", t, "the FMU asked to terminate" if terminate.value else
+                           f"it returned early at t = {last.value:.6g} s", self.log)
 
     def get_state(self):
         return self._call("fmi3GetFMUState", self._slave.getFMUState)

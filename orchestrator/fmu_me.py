@@ -92,8 +92,6 @@ class ModelExchangeFmu(Fmu):
                          modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=self.name)
 
     def capability(self, flag: str) -> bool:
-        if flag == "canHandleVariableCommunicationStepSize":
-            return True           # the master integrates it: any step will do
         return bool(getattr(self.md.modelExchange, flag, False))
 
     def exit_initialization(self):

@@ -70,7 +70,7 @@ def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
     for spec in scenario.fmus:
         fmu = fmus[spec.name]
         fixed = fmu.fixed_step()
-        step = spec.step_size if spec.step_size is not None else (fixed if fixed is not None else h)
+        step = spec.step(h, fixed)
         where = f"FMU '{spec.name}' ({fmu.path.name})"
         if fixed is not None and not same_step(fixed, step):
             raise ScenarioError(f"{where} cannot handle a variable communication step and declares stepSize = "
@@ -334,6 +334,8 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             message = f"{exc}\n{_kept(recorder)}"
             raise CosimError(message, results(False, message)) from None
         except KeyboardInterrupt:
+            # hold and flush at once (finally does both again; both are idempotent): the rows are kept
+            # before anything else is done
             holder.hold()
             recorder.finish(False)
             message = f"run interrupted by the user at t = {t:.6g} s; {_kept(recorder)}"

@@ -81,14 +81,13 @@ class MetricsObserver:
     """The metrics of one run, updated from each chunk of rows (lists are per joint 1-3).
 
     Rates divide by the communication step of the instance that produces the signal,
-    as the run reports it (``start``), or as ``steps`` ({instance: s}) gives it; an
-    instance in neither uses ``step_size``.
+    as the run reports it (``start``); an instance it does not name uses ``step_size``.
     """
 
-    def __init__(self, spec: dict, step_size: float, mode: str = "", waypoints=None, steps=None):
+    def __init__(self, spec: dict, step_size: float, mode: str = "", waypoints=None):
         self.spec, self.step_size, self.mode = spec, float(step_size), mode
         self.waypoints = None if waypoints is None else np.asarray(waypoints, float)
-        self.steps = dict(steps or {})
+        self.steps = {}
         self.rows, self.first_time, self.last_time = 0, None, None
 
     def _step(self, signal: str) -> float:
@@ -118,7 +117,7 @@ class MetricsObserver:
                                 f"elements, measured {spec['measured']!r} has {width['measured']}")
 
     def start(self, names, steps, fmu_steps=None):
-        self.steps = {**(fmu_steps or {}), **self.steps}
+        self.steps = dict(fmu_steps or {})
         spec = self.spec
         col = lambda key: signal_columns(names, spec[key])  # noqa: E731
         self._ref, self._meas, self._tau = col("reference"), col("measured"), col("torque")
@@ -185,9 +184,9 @@ class MetricsObserver:
         return out
 
 
-def compute_metrics(results, spec: dict, mode: str = "", waypoints=None, steps=None) -> dict:
+def compute_metrics(results, spec: dict, mode: str = "", waypoints=None) -> dict:
     """The metrics of a run held in memory (:class:`~orchestrator.recording.Results`)."""
-    obs = MetricsObserver(spec, results.step_size_s, mode, waypoints, steps)
+    obs = MetricsObserver(spec, results.step_size_s, mode, waypoints)
     obs.start(results.names, len(results.time) - 1, results.fmu_steps_s)
     if len(results.time):
         obs.chunk(np.arange(len(results.time)), results.time, results.data)

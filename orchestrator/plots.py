@@ -38,12 +38,12 @@ class PlotData:
     before thinning. Memory does not grow with the run.
     """
 
-    def __init__(self, spec: dict, step_size: float, steps=None, max_buckets: int = MAX_BUCKETS):
+    def __init__(self, spec: dict, step_size: float, max_buckets: int = MAX_BUCKETS):
         self.spec, self.step_size, self.max_buckets = spec, float(step_size), int(max_buckets)
-        self.steps = dict(steps or {})
+        self.steps = {}
 
     def start(self, names, steps, fmu_steps=None):
-        self.steps = {**(fmu_steps or {}), **self.steps}
+        self.steps = dict(fmu_steps or {})
         self.names = list(names) + ["error[1]", "error[2]", "error[3]"]
         self._ref = signal_columns(names, self.spec["reference"])
         self._meas = signal_columns(names, self.spec["measured"])

@@ -175,26 +175,19 @@ class CsvWriter:
     Writes every ``every``-th step (the output interval over the master step) and,
     at the end or on a failure, the last row produced if it was not written yet.
 
-    Formatting floats as text costs about 11 us a row of 28 signals, a third of a step
-    of the whole co-simulation: with ``background`` (the command line's choice) a
-    second process (:func:`_write_from_pipe`) formats and writes, fed the raw float64
-    rows through a pipe, so the run goes on meanwhile on the other core. It ignores
-    Ctrl-C and writes everything it was sent, also when this process dies; the file is
-    the same byte for byte.
+    Formatting floats as text costs about 12 us a row of 28 signals, a third of a step
+    of the whole co-simulation, so a second process (:func:`_write_from_pipe`) formats
+    and writes, fed the raw float64 rows through a pipe, and the run goes on meanwhile
+    on the other core. It ignores Ctrl-C and writes everything it was sent, also when
+    this process dies.
     """
 
-    def __init__(self, path, every: int = 1, background: bool = False):
-        self.path, self.every, self.background = Path(path), int(every), background
-        self._file = self._proc = None
+    def __init__(self, path, every: int = 1):
+        self.path, self.every = Path(path), int(every)
+        self._proc = None
         self._last = None
-        self.rows_written = 0
 
     def start(self, names, steps, fmu_steps):
-        header = ",".join(["time"] + list(names)) + "\n"
-        if not self.background:
-            self._file = self.path.open("w", newline="\n")
-            self._file.write(header)
-            return
         import subprocess
         import sys
 
@@ -207,7 +200,7 @@ class CsvWriter:
             fcntl.fcntl(self._proc.stdin.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
         except (ImportError, OSError):
             pass
-        self._send(header.encode())
+        self._send((",".join(["time"] + list(names)) + "\n").encode())
 
     def _send(self, data: bytes):
         try:
@@ -221,12 +214,8 @@ class CsvWriter:
         return self._err.read().decode(errors="replace").strip()[-2000:] or f"exit status {self._proc.returncode}"
 
     def _write(self, t, rows):
-        if self._proc is not None:
-            block = np.column_stack([t, rows]).astype("<f8")
-            self._send(struct.pack("<qq", *block.shape) + block.tobytes())
-        else:
-            self._file.write(csv_lines(t, rows))
-        self.rows_written += len(t)
+        block = np.column_stack([t, rows]).astype("<f8")
+        self._send(struct.pack("<qq", *block.shape) + block.tobytes())
 
     def chunk(self, k, t, rows):
         keep = k % self.every == 0
@@ -237,8 +226,6 @@ class CsvWriter:
     def finish(self, complete):
         if self._last is not None and not self._last[0]:
             self._write(self._last[1], self._last[2])
-        if self._file is not None:
-            self._file.close()
         if self._proc is not None:
             self._proc.stdin.close()
             if self._proc.wait() != 0:

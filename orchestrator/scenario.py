@@ -35,9 +35,12 @@ class FmuSpec:
     interface: str = ""          #: "co_simulation", "model_exchange" or "" (co-simulation if it has it)
     tolerance: float = None      #: relative tolerance of a model-exchange FMU's integration (None: 1e-8)
 
-    def step(self, master_step: float) -> float:
-        """Its communication step (s) as the scenario gives it (an FMU's declared fixed step aside)."""
-        return self.step_size if self.step_size is not None else master_step
+    def step(self, master_step: float, fixed: float = None) -> float:
+        """Its communication step (s): the scenario's, else ``fixed`` (the step a fixed-step FMU declares,
+        None if it can vary its step), else ``master_step``."""
+        if self.step_size is not None:
+            return self.step_size
+        return fixed if fixed is not None else master_step
 
 
 @dataclass(frozen=True)

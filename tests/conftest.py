@@ -19,7 +19,7 @@ _STATUS = pytest.StashKey[int]()
 
 @pytest.fixture(scope="session")
 def fmu_paths(tmp_path_factory):
-    """The three FMUs, built once per test session into a temporary folder."""
+    """Every FMU that can be built here (all of them with the test extra), built once per session into a temporary folder."""
     from fmus.build import build_fmus
 
     return build_fmus(tmp_path_factory.mktemp("fmus"))

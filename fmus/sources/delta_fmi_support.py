@@ -38,12 +38,17 @@ class BlockReals:
     exactly pythonfmu's; a reference outside these blocks goes the pythonfmu way (and its errors).
     """
 
-    def _block_table(self) -> dict:
-        return self.__dict__.setdefault("_delta_blocks", {})
+    def _table(self, name: str) -> dict:
+        """The instance's table ``name``, made on first use (get_real and set_real run every step:
+        no new dict per call)."""
+        table = self.__dict__.get(name)
+        if table is None:
+            table = self.__dict__[name] = {}
+        return table
 
     def _plan(self, vrs, writing: bool):
         """[(block source, first, stop, values list, on_set)] for ``vrs``, or None if any is not a block."""
-        table, parts = self._block_table(), []
+        table, parts = self._table("_delta_blocks"), []
         for vr in vrs:
             block = table.get(vr)
             if block is None or (writing and block[2] is None):
@@ -57,7 +62,7 @@ class BlockReals:
 
     def get_real(self, vrs):
         key = tuple(vrs)
-        cache = self.__dict__.setdefault("_delta_readers", {})
+        cache = self._table("_delta_readers")
         reader = cache.get(key)
         if reader is None:
             parts = self._plan(key, writing=False)
@@ -75,7 +80,7 @@ class BlockReals:
 
     def set_real(self, vrs, values):
         key = tuple(vrs)
-        cache = self.__dict__.setdefault("_delta_writers", {})
+        cache = self._table("_delta_writers")
         writer = cache.get(key)
         if writer is None:
             parts = self._plan(key, writing=True)

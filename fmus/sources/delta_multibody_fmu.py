@@ -32,12 +32,14 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from components.kinematics import forward_kinematics, inverse_kinematics
 from components.parameters import RobotParameters
+from components.stepping import same_step
 from delta_fmi_support import check_finite, fail, finish_model_description, tidy_sys_path
 from delta_multibody_model import DeltaMultibodyModel
 
 COMMUNICATION_STEP = 1e-3   #: s, the only doStep size accepted
 MAX_CLOSURE_ERROR = 1e-3    #: m; a larger closure violation means the solution broke down (typically 1e-10 m)
 _DEG = math.pi / 180.0
+_TORQUE_NAMES = ("motor_torque_1", "motor_torque_2", "motor_torque_3")
 
 #: unit name -> (SI base-unit exponents, factor to SI); value in SI = factor * value
 UNITS = {
@@ -182,33 +184,34 @@ class DeltaMultibody(Fmi2Slave):
             params = RobotParameters(payload=float(self.payload_mass))
             self._model = DeltaMultibodyModel(params)
             self._model.assemble([v * _DEG for v in self.phi_start], [v * _DEG for v in self.phi_dot_start])
-            self._read()
+            self._read(list(self._model.theta), list(self._model.omega), self._model.closure_error)
         except Exception as exc:
             fail(self, "could not initialise", exc, self._t0)
 
-    def _read(self):
+    def _read(self, theta, omega, closure):
+        """Publish the model's state: ``theta`` (rad), ``omega`` (rad/s), ``closure`` (m) as read from it."""
         model = self._model
-        self.phi[:] = [float(v) / _DEG for v in model.theta]
-        self.phi_dot[:] = [float(v) / _DEG for v in model.omega]
+        self.phi[:] = [float(v) / _DEG for v in theta]
+        self.phi_dot[:] = [float(v) / _DEG for v in omega]
         self.tcp[:] = [float(v) * 1e3 for v in model.platform_position]
-        self.closure_error = model.closure_error * 1e3
+        self.closure_error = closure * 1e3
         self.mechanical_energy = model.total_energy
 
     def do_step(self, current_time, step_size):
-        if abs(step_size - COMMUNICATION_STEP) > 1e-9 * COMMUNICATION_STEP:
+        if not same_step(step_size, COMMUNICATION_STEP):
             self.log(f"DeltaMultibody '{self.instance_name}': doStep of {step_size!r} s at t = {current_time:.6g} s; "
                      f"this FMU has a fixed communication step of {COMMUNICATION_STEP!r} s", Fmi2Status.error)
             return False
-        names = [f"motor_torque_{i + 1}" for i in range(3)]
-        if not check_finite(self, names, self.motor_torque, current_time):
+        if not check_finite(self, _TORQUE_NAMES, self.motor_torque, current_time):
             return False
-        self._model.step([v * 1e-3 for v in self.motor_torque], COMMUNICATION_STEP)
-        state = list(self._model.theta) + list(self._model.omega)
-        warnings = self._model.warnings()
-        if warnings or not all(math.isfinite(v) for v in state) or self._model.closure_error > MAX_CLOSURE_ERROR:
+        model = self._model
+        model.step([v * 1e-3 for v in self.motor_torque], COMMUNICATION_STEP)
+        theta, omega, closure = list(model.theta), list(model.omega), model.closure_error
+        warnings = model.warnings()
+        if warnings or not all(math.isfinite(v) for v in theta + omega) or closure > MAX_CLOSURE_ERROR:
             self.log(f"DeltaMultibody '{self.instance_name}': the multibody solution broke down on "
                      f"[{current_time:.6g}, {current_time + step_size:.6g}] s: closure error "
-                     f"{self._model.closure_error:.3g} m, MuJoCo warnings {warnings or 'none'}", Fmi2Status.error)
+                     f"{closure:.3g} m, MuJoCo warnings {warnings or 'none'}", Fmi2Status.error)
             return False
-        self._read()
+        self._read(theta, omega, closure)
         return True

@@ -165,11 +165,6 @@ class DeltaMultibodyModel:
 
     # -- outputs (SI) ------------------------------------------------------------------------------
     @property
-    def time(self) -> float:
-        """Simulated time since assemble(), s."""
-        return float(self.data.time)
-
-    @property
     def theta(self) -> np.ndarray:
         """Joint angles, rad (positive when an arm swings down)."""
         return self.data.qpos[self._shoulder_q].copy()

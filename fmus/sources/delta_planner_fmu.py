@@ -73,6 +73,7 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
             register_output(self, f"{axis}_ref", f"reference platform position {axis} in the base frame", "m")
         register_vector(self, "tau_ff", Fmi2Causality.output, "feedforward torque of joint", "N*m")
         self._reference = None
+        self._previewed = None  # ((settings, start time), reference, report) of the plan made in initialisation mode
         self._time = 0.0
 
     def to_xml(self, model_options=None):
@@ -96,16 +97,22 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
                 pass
         return super().get_real(vrs)
 
+    def _make_plan(self):
+        """(reference, report) for the parameters as they are now; the plan of an earlier read in
+        initialisation mode is reused while they have not changed (planning can take seconds)."""
+        key = (self._settings(), self._time)
+        if self._previewed is None or self._previewed[0] != key:
+            self._previewed = (key, *key[0].plan_with_report(self._time))
+        return self._previewed[1:]
+
     def _preview(self):
-        settings = self._settings()
-        if settings != getattr(self, "_previewed", None):
-            reference, self._report = settings.plan_with_report(self._time)
-            self._previewed = settings
-            self._publish_from(reference, self._time)
+        reference, self._report = self._make_plan()
+        self._publish_from(reference, self._time)
 
     def exit_initialization_mode(self):
         try:
-            self._reference, self._report = self._settings().plan_with_report(self._time)
+            self._reference, self._report = self._make_plan()
+            self._previewed = None
             if self._report.peaks is not None:
                 self.log(f"DeltaPlanner '{self.instance_name}': plan peaks (time, segment):\n"
                          f"{self._report.peaks.summary()}")

@@ -101,7 +101,7 @@ def test_multirate_pid_is_the_discrete_pid_with_errors_held_over_the_plant_step(
     rng = np.random.default_rng(4)
     e = rng.normal(0, 1e-3, 60)                       # one error per plant step, held r samples
     state, applied = PIDState(), []
-    for j, ej in enumerate(e):
+    for ej in e:
         for i in range(r):
             tau, state = pid_step(gains, state, (ej, 0.0, 0.0))
             if i == 0:

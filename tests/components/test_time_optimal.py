@@ -78,7 +78,8 @@ def test_a_limit_is_active_almost_always(star):
     t = plan.t_start + 5e-4 * np.arange(int((plan.t_end - plan.t_start) / 5e-4) + 1)
     theta, omega, alpha = plan.sample(t)
     tau = batch.inverse_dynamics(P, theta, omega, alpha)
-    closeness = np.max(np.hstack([np.abs(omega) / 2.0, np.abs(alpha) / 20.0, np.abs(tau) / 1.2]), axis=1)
+    closeness = np.max(np.hstack([np.abs(q) / np.array(LIMITS.of(name)) for q, name in
+                                  ((omega, "velocity"), (alpha, "acceleration"), (tau, "torque"))]), axis=1)
     assert np.mean(closeness >= 0.95) >= 0.95
 
 

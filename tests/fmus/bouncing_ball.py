@@ -48,8 +48,8 @@ VARIABLES = [
 INDEX = {v[0]: i + 1 for i, v in enumerate(VARIABLES)}
 
 
-def model_description(guid: str = GUID) -> str:
-    root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=MODEL, guid=guid,
+def model_description() -> str:
+    root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=MODEL, guid=GUID,
                       description="Bouncing ball with a state, a time and a step event (delta-cosim test FMU)",
                       generationTool="delta-cosim tests/fmus/bouncing_ball.py", variableNamingConvention="flat",
                       numberOfEventIndicators="1")
@@ -99,16 +99,15 @@ def model_description(guid: str = GUID) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def build_bouncing_ball(folder, guid: str = GUID) -> Path:
-    """Compile bouncing_ball.c and zip ``folder``/BouncingBall.fmu; returns its path. ``guid``: the one
-    written into modelDescription.xml (the binary always expects :data:`GUID`)."""
+def build_bouncing_ball(folder) -> Path:
+    """Compile bouncing_ball.c and zip ``folder``/BouncingBall.fmu (GUID :data:`GUID`); returns its path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     library = compile_library([SOURCE], folder / f"{MODEL}{sharedLibraryExtension}",
                               flags=(*CFLAGS, f'-DBB_GUID="{GUID}"'), libraries=("m",))
     path = folder / f"{MODEL}.fmu"
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", model_description(guid))
+        z.writestr("modelDescription.xml", model_description())
         z.write(library, f"binaries/{platform}/{MODEL}{sharedLibraryExtension}")
         z.write(SOURCE, f"sources/{SOURCE.name}")
     library.unlink()

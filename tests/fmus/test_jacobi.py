@@ -36,7 +36,7 @@ def test_tau_is_fed_through_when_inputs_are_new_and_held_otherwise(fmu_paths):
             fmu.do_step(k * H, H)
             # read after the step without new inputs: the torque of the sample just taken, held
             np.testing.assert_allclose(fmu.get_reals(out), want, rtol=1e-13)
-            np.testing.assert_allclose(fmu.get_reals(out), want, rtol=1e-13)
+            np.testing.assert_allclose(fmu.get_reals(out), want, rtol=1e-13)   # a second read commits nothing
         # a step with no new inputs commits a sample of the held inputs: the derivative is then zero
         again, state = pid_step(gains, state, ref - meas, ff)
         fmu.do_step(20 * H, H)

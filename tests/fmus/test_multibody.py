@@ -1,14 +1,11 @@
 """The MuJoCo multibody plant: statics, energy, closed chains, closed loop, and its FMU through fmpy."""
-import importlib.metadata
 import math
-import shutil
 
 import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-import components
 from components.cartesian import CartesianPlan, star_waypoints
 from components.closed_loop import Reference, simulate
 from components.dynamics import holding_torque, inverse_dynamics, kinetic_energy, potential_energy
@@ -17,7 +14,6 @@ from components.kinematics import constraint_matrices, forward_kinematics, inver
 from components.mjcf import MultibodyOptions
 from components.parameters import RobotParameters
 from components.pid import PIDGains, PIDState, pid_step
-from fmus.build import SOURCES
 from fmus.sources.delta_multibody_model import DeltaMultibodyModel
 from orchestrator.fmu import Fmu, FmuError
 
@@ -183,8 +179,6 @@ def test_star_closed_loop_keeps_the_chains_closed_and_tracks_like_the_uniform_ro
 
 
 # -- the FMU -------------------------------------------------------------------------------------
-FMU_OPTIONS = dict(canGetAndSetFMUstate=False, canSerializeFMUstate=False,
-                   canHandleVariableCommunicationStepSize=False)
 TORQUES = [f"motor_torque_{i}" for i in (1, 2, 3)]
 PHI = [f"Joint_{i}.phi" for i in (1, 2, 3)]
 PHI_DOT = [f"Joint_{i}.phi_dot" for i in (1, 2, 3)]
@@ -192,23 +186,9 @@ TCP = ["tcp_x", "tcp_y", "tcp_z"]
 
 
 @pytest.fixture(scope="module")
-def multibody_fmu(tmp_path_factory):
-    """DeltaMultibody.fmu built as fmus/build.py builds the others: script + components + support files."""
-    from pythonfmu import FmuBuilder
-
-    tmp = tmp_path_factory.mktemp("multibody")
-    pkg = tmp / "src" / "components"
-    shutil.copytree(components.__path__[0], pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    req = tmp / "src" / "requirements.txt"
-    req.write_text("".join(f"{d}>={importlib.metadata.version(d).split('.')[0]}\n"
-                           for d in ("numpy", "scipy", "mujoco")))
-    path = FmuBuilder.build_FMU(SOURCES / "delta_multibody_fmu.py", dest=tmp,
-                                project_files=[pkg, SOURCES / "delta_fmi_support.py",
-                                               SOURCES / "delta_multibody_model.py", req], **FMU_OPTIONS)
-    import sys
-    while str(SOURCES) in sys.path:
-        sys.path.remove(str(SOURCES))
-    return path
+def multibody_fmu(fmu_paths):
+    """DeltaMultibody.fmu as delta-cosim build makes it (private package, loader shim): what users load."""
+    return fmu_paths["DeltaMultibody"]
 
 
 def _si_factors(path):

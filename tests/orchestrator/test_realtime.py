@@ -30,10 +30,10 @@ def test_twice_as_fast_takes_half_the_time(tmp_path, fmu_paths):
 
 
 class _Clock:
-    """A clock the test moves: each point's work takes ``work`` s; sleeping moves it to the wake-up time."""
+    """A clock the test moves: the test adds each point's work; sleeping moves it to the wake-up time."""
 
-    def __init__(self, work):
-        self.now, self.work = 0.0, list(work)
+    def __init__(self):
+        self.now = 0.0
 
     def __call__(self):
         return self.now
@@ -44,7 +44,7 @@ class _Clock:
 
 def test_pacer_waits_for_each_point_and_measures_the_lateness_of_the_late_ones():
     work = [0.2e-3, 0.7e-3, 0.1e-3, 1.6e-3, 0.1e-3, 0.1e-3]      # s per point at a 0.5 ms step
-    clock = _Clock(work)
+    clock = _Clock()
     pacer = Pacer(5e-4, 1.0, clock=clock, sleep=clock.sleep)
     starts = []
     for k, w in enumerate(work):
