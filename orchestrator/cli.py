@@ -69,6 +69,8 @@ def _planner_settings(scenario):
 
 
 def _prepare(args, mode=None):
+    if args.scenario and str(args.scenario).lower().endswith(".fmu"):
+        return _lone_fmu(args)
     scenario = load_scenario(args.scenario)
     if getattr(args, "plant", None):
         from fmus import BUILT_IN
@@ -90,6 +92,18 @@ def _prepare(args, mode=None):
     return scenario
 
 
+def _lone_fmu(args):
+    """``run FILE.fmu``: the FMU alone on its DefaultExperiment (orchestrator.one_fmu)."""
+    from .one_fmu import fmu_scenario
+
+    for flag in ("plant", "plant_interface", "mode"):
+        if getattr(args, flag, None):
+            raise ScenarioError(f"--{flag.replace('_', '-')} applies to a scenario, not to an FMU run alone "
+                                f"({args.scenario})")
+    return fmu_scenario(args.scenario, args.interface or "", args.stop_time, args.step_size, args.tolerance,
+                        args.input)
+
+
 def _every(scenario, output_interval) -> int:
     """The output interval (s) as a whole number of master steps (1 when not given)."""
     from components.stepping import whole_steps
@@ -105,17 +119,18 @@ def _every(scenario, output_interval) -> int:
 
 def recording_observers(scenario, csv_path: Path, every: int = 1):
     """What ``run`` records a scenario with: [results.csv streamed by a background writer (a row
-    every ``every`` master steps), the metrics, the plot data], the planner's mode and its waypoints (m).
-    The speed benchmark records with the same."""
-    from .metrics import MetricsObserver
+    every ``every`` master steps), the metrics (only the generic ones without [metrics]), the plot
+    data], the planner's mode and its waypoints (m). The speed benchmark records with the same."""
+    from .metrics import MetricsObserver, RunMetrics
     from .plots import PlotData
     from .recording import CsvWriter
 
     settings = _planner_settings(scenario)
     mode = settings.mode if settings is not None else ""
     waypoints = settings.waypoint_array() if settings is not None else None
-    observers = [CsvWriter(csv_path, every), MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints),
-                 PlotData(scenario.metrics, scenario.step_size)]
+    metrics = MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints) if scenario.metrics \
+        else RunMetrics(scenario.step_size)
+    observers = [CsvWriter(csv_path, every), metrics, PlotData(scenario.metrics, scenario.step_size)]
     return observers, mode, waypoints
 
 
@@ -126,7 +141,7 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     from .master import run
     from .realtime import Pacer
 
-    from .plots import run_plots
+    from .plots import outputs_plot, run_plots
 
     every = _every(scenario, output_interval)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -134,17 +149,24 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     _, metrics, plot_data = observers
     pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
     try:
-        results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer)
+        results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer,
+                      report=lambda line: print(f"delta-cosim: {line}", file=sys.stderr, flush=True))
     except CosimError as exc:
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
         write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")
         raise
     summary = metrics.result(results.wall_time_s, results.calculated)
+    summary["stopped_by"] = results.stopped_by
+    if results.stopped_by is not None:
+        print(f"delta-cosim: FMU '{results.stopped_by['fmu']}' ended the simulation at "
+              f"t = {results.stopped_by['time']:g} s", file=sys.stderr)
     if pacer is not None:
         summary["realtime"] = pacer.report()
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
-    if plots:
+    if plots and scenario.metrics:
         run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
+    elif plots:
+        outputs_plot(plot_data, out_dir, f"({Path(scenario.source).name})")
     return summary, plot_data
 
 
@@ -157,8 +179,11 @@ def _summary(metrics: dict, out_dir: Path) -> str:
     own = {f"{step * 1e3:g} ms" for step in metrics.get("fmu_steps_s", {}).values()}
     rates = "" if len(own) <= 1 else " (" + ", ".join(f"{name} {step * 1e3:g} ms" for name, step in
                                                      metrics["fmu_steps_s"].items()) + ")"
-    lines = [f"mode {metrics['mode'] or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms{rates} in "
-             f"{metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
+    lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms{rates} "
+             f"in {metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
+    if "peak_tracking_error_rad" not in metrics:      # a run without [metrics]: it only recorded
+        lines.append(f"written to {out_dir}/ (results.csv, metrics.json, outputs.png)")
+        return "\n".join(lines)
     if "plan_duration_s" in metrics:
         scale = metrics.get("plan_time_scale", 1.0)
         lines.append(f"plan: {metrics['plan_duration_s']:.4g} s" + (f", slowed {scale:.4g}x to meet the joint limits"
@@ -406,7 +431,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name, func, help_ in (("run", cmd_run, "co-simulate one scenario (default: the paper's star)"),
                               ("compare", cmd_compare, "run the Cartesian-only and the combined method")):
         p = sub.add_parser(name, help=help_)
-        p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+        p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)" +
+                       ("; or an FMU file, run alone on its DefaultExperiment" if name == "run" else ""))
         if name == "run":
             p.add_argument("--mode", choices=("cartesian", "combined"), help="planner mode (overrides the scenario)")
             p.add_argument("--realtime", action="store_true",
@@ -415,6 +441,15 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--realtime-factor", type=float, metavar="F",
                            help="with --realtime: simulated seconds per wall-clock second (default 1; 2 is twice "
                                 "as fast)")
+            p.add_argument("--interface", choices=("co_simulation", "model_exchange"),
+                           help="with FILE.fmu: the interface to run (default: co-simulation if it has it)")
+            p.add_argument("--step-size", type=float, metavar="S",
+                           help="with FILE.fmu: the communication step in s (default: its DefaultExperiment "
+                                "stepSize, else (stop - start) / 500)")
+            p.add_argument("--tolerance", type=float, metavar="T",
+                           help="with FILE.fmu: relative tolerance of a model-exchange integration (default 1e-8)")
+            p.add_argument("--input", metavar="FILE.csv",
+                           help="with FILE.fmu: feed its inputs from a CSV file (time in s, then input names)")
         p.add_argument("--plant", help="a plant FMU file that meets the plant contract, or the name of one of ours "
                                        "(DeltaPlantNative, DeltaPlantNative3, DeltaMultibody), in place of the scenario's")
         p.add_argument("--plant-interface", choices=("co_simulation", "model_exchange"),

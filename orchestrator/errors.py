@@ -31,3 +31,13 @@ class CosimError(RuntimeError):
     def __init__(self, message: str, results, interrupted: bool = False):
         super().__init__(message)
         self.results, self.interrupted, self.teardown = results, interrupted, {}
+
+
+class FmuTerminated(Exception):
+    """An FMU asked to end the simulation (FMI 2.0 co-simulation: a discarded step with fmi2Terminated;
+    Model Exchange and FMI 3.0: ``terminateSimulation``) at ``time`` (s), the time it reached. Not a
+    failure: the master ends the run there and keeps everything."""
+
+    def __init__(self, instance: str, time: float):
+        super().__init__(f"FMU '{instance}' ended the simulation at t = {time:g} s")
+        self.instance, self.time = instance, float(time)

@@ -20,12 +20,14 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
-from .errors import FmuFileError  # noqa: F401  (raised here; importable from here)
+from .errors import FmuFileError, FmuTerminated  # noqa: F401  (raised here; importable from here)
 from .policy import policy_for
 from .process import needs_hard_exit, remove_folder, temporary_folder
+from .values import coerce, element_names, expand_name, flat_index, split_element
 
 _LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
-_FATAL = 4
+_DISCARD, _FATAL = 2, 4
+_LAST_SUCCESSFUL_TIME, _TERMINATED = 2, 3     # fmi2StatusKind: fmi2LastSuccessfulTime, fmi2Terminated
 
 
 def _raise_status(function: str, status: int):
@@ -69,6 +71,13 @@ def read_fmu_file(path, interface: str = ""):
     except Exception as exc:   # lxml, fmpy's own checks: the message says what is wrong
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise FmuFileError(path, f"invalid modelDescription.xml: {reason}") from None
+    if md.coSimulation is None and md.modelExchange is None and getattr(md, "scheduledExecution", None) is not None:
+        raise FmuFileError(path, f"the FMU (FMI {md.fmiVersion}) offers only Scheduled Execution (Clocks), "
+                                 f"which the master does not run; it runs co-simulation and model exchange")
+    clocked = [v.name for v in md.modelVariables if getattr(v, "clocks", None) or v.type == "Clock"]
+    if clocked:
+        raise FmuFileError(path, f"the FMU has clocks or clocked variables ({', '.join(clocked[:5])}"
+                                 f"{', ...' if len(clocked) > 5 else ''}), which the master does not run")
     element = INTERFACES.get(interface) or ("coSimulation" if md.coSimulation is not None else "modelExchange")
     kind = getattr(md, element, None)
     if kind is None:
@@ -110,17 +119,20 @@ def declared_fixed_step(md, interface: str = "co_simulation"):
 
 def open_fmu(path, instance_name: str, interface: str = "", logging_on: bool = True):
     """The right wrapper for the FMU at ``path``: FMI 2.0 co-simulation (:class:`Fmu`), FMI 2.0 model
-    exchange integrated by the master (:class:`orchestrator.fmu_me.ModelExchangeFmu`) or FMI 3.0
-    co-simulation (:class:`orchestrator.fmu3.Fmu3`). ``interface`` as in :func:`read_fmu_file`."""
+    exchange integrated by the master (:class:`orchestrator.fmu_me.ModelExchangeFmu`), FMI 3.0
+    co-simulation (:class:`orchestrator.fmu3.Fmu3`) or model exchange
+    (:class:`orchestrator.fmu_me.Fmu3ModelExchange`). ``interface`` as in :func:`read_fmu_file`."""
     if interface and interface not in INTERFACES:
         raise ValueError(f"interface = {interface!r} must be one of {list(INTERFACES)}")
     md, members = read_fmu_file(path, interface)
+    exchange = interface == "model_exchange" or (not interface and md.coSimulation is None)
     if md.fmiVersion.startswith("3"):
-        if interface == "model_exchange":
-            raise FmuFileError(path, "FMI 3.0 model exchange is not supported; use its co-simulation interface")
+        if exchange:
+            from .fmu_me import Fmu3ModelExchange
+            return Fmu3ModelExchange(path, instance_name, logging_on, (md, members))
         from .fmu3 import Fmu3
         return Fmu3(path, instance_name, logging_on, (md, members))
-    if interface == "model_exchange" or (not interface and md.coSimulation is None):
+    if exchange:
         from .fmu_me import ModelExchangeFmu
         return ModelExchangeFmu(path, instance_name, logging_on, (md, members))
     return Fmu(path, instance_name, logging_on, (md, members))
@@ -238,33 +250,61 @@ class Fmu:
 
     # --- variables -------------------------------------------------------------------
     def variable(self, name: str):
+        """The model variable ``name``, or the array that holds the element ``name`` (``y[2]``)."""
         try:
-            return self.variables[name]
+            return self.element(name)[0]
         except KeyError:
             raise KeyError(f"FMU '{self.name}' ({self.path.name}) has no variable '{name}'") from None
+
+    def shape(self, var) -> tuple:
+        """The dimensions of ``var``: () for a scalar (every FMI 2.0 variable)."""
+        return ()
+
+    def element(self, name: str):
+        """(variable, row-major index of the element, or None for the whole variable) of ``name``."""
+        var = self.variables.get(name)
+        if var is not None:
+            return var, None
+        base, index = split_element(name)
+        var = self.variables.get(base) if index is not None else None
+        if var is not None and self.shape(var):
+            flat = flat_index(index, self.shape(var))
+            if flat is not None:
+                return var, flat
+        raise KeyError(f"FMU '{self.name}' ({self.path.name}) has no variable '{name}'")
+
+    def elements(self, name: str) -> list:
+        """The scalar names ``name`` stands for: itself, an array's elements, or FMI 2.0's ``name[1..n]``."""
+        return expand_name(self.variables, self.shape, name, f"FMU '{self.name}' ({self.path.name})")
+
+    def kind(self, name: str) -> str:
+        """The FMI type of the variable or element ``name`` (Real, Float64, Int8, ..., Binary)."""
+        return self.variable(name).type
 
     def refs(self, names) -> list:
         return [self.variable(n).valueReference for n in names]
 
     def set(self, name: str, value):
-        """Set one variable by name, by its declared type."""
-        var = self.variable(name)
-        setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger,
-                  "Boolean": self._slave.setBoolean, "String": self._slave.setString}[var.type]
-        if var.type == "Integer" and (isinstance(value, bool) or int(value) != value):
-            raise TypeError(f"FMU '{self.name}': {name} is an Integer, got {value!r}")
-        if var.type == "String" and not isinstance(value, str):
-            raise TypeError(f"FMU '{self.name}': {name} is a String, got {value!r}")
-        if var.type == "Real" and (isinstance(value, (bool, str))):
-            raise TypeError(f"FMU '{self.name}': {name} is a Real, got {value!r}")
-        cast = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[var.type]
-        self._call(f"fmi2Set{var.type}({name})", setter, [var.valueReference], [cast(value)])
+        """Set one variable, array or array element by name, from a scenario value, checked against its type
+        (a list, nested or flat, for a whole array; TypeError names the variable and the value)."""
+        var, flat = self.element(name)
+        where = f"FMU '{self.name}': {name}"
+        if self.shape(var) and flat is None:
+            values = list(_flatten(value)) if isinstance(value, (list, tuple)) else None
+            size = _size(self.shape(var))
+            if values is None or len(values) != size:
+                raise TypeError(f"{where} is an array of {size} {var.type} values {list(self.shape(var))}, "
+                                f"got {value!r}")
+            self.writer([name])([[coerce(var.type, v, where) for v in values]])
+            return
+        self.writer([name])([coerce(var.type, value, where)])
 
     def get(self, name: str):
-        var = self.variable(name)
-        getter = {"Real": self._slave.getReal, "Integer": self._slave.getInteger,
-                  "Boolean": self._slave.getBoolean, "String": self._slave.getString}[var.type]
-        return self._call(f"fmi2Get{var.type}({name})", getter, [var.valueReference])[0]
+        """The value of a variable or element (a whole array as a flat list)."""
+        var, flat = self.element(name)
+        if self.shape(var) and flat is None:
+            return self._get_values(var.type, [var.valueReference], _size(self.shape(var)))
+        return self.reader([name])()[0]
 
     def get_reals(self, refs) -> list:
         return self._call("fmi2GetReal", self._slave.getReal, refs)
@@ -273,8 +313,88 @@ class Fmu:
         self._call("fmi2SetReal", self._slave.setReal, refs, values)
 
     def output_names(self) -> list:
-        """Every output variable, in modelDescription order."""
-        return [v.name for v in self.md.modelVariables if v.causality == "output"]
+        """Every output, in modelDescription order, arrays as their elements."""
+        return self._names_of("output")
+
+    def input_names(self) -> list:
+        """Every input, in modelDescription order, arrays as their elements."""
+        return self._names_of("input")
+
+    def _names_of(self, causality: str) -> list:
+        return [e for v in self.md.modelVariables if v.causality == causality
+                for e in element_names(v.name, self.shape(v))]
+
+    def dependencies(self) -> dict:
+        """{output element: the input elements it depends on directly, or None for "every input"}, from
+        ModelStructure (FMI 2.0 section 2.2.8, FMI 3.0 2.4.8: an output without a ``dependencies`` attribute
+        depends on every input). Dependencies on states or parameters are not listed: they are not inputs."""
+        deps = {}
+        for unknown in self.md.outputs:
+            listed = unknown.dependencies
+            names = None if listed is None else {e for d in listed if d.causality == "input"
+                                                 for e in element_names(d.name, self.shape(d))}
+            for e in element_names(unknown.variable.name, self.shape(unknown.variable)):
+                deps[e] = names
+        return deps
+
+    def declares_dependencies(self) -> bool:
+        """Whether every output lists its dependencies (an exporter that writes none, like pythonfmu 0.7,
+        makes each output depend on each input)."""
+        return all(u.dependencies is not None for u in self.md.outputs)
+
+    # --- typed access: one call per FMI type, whole arrays -------------------------------------
+    _GETTERS = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getInteger", "Boolean": "getBoolean",
+                "String": "getString"}
+
+    def _get_values(self, kind: str, refs: list, count: int) -> list:
+        """The ``count`` values of the variables ``refs``, all of FMI type ``kind``, as the master keeps them
+        (orchestrator.values)."""
+        name = self._GETTERS.get(kind)
+        if name is None:
+            raise TypeError(f"FMU '{self.name}': the master cannot read FMI 2.0 {kind} variables")
+        values = self._call(f"fmi2{name[0].upper()}{name[1:]}", getattr(self._slave, name), refs)
+        return _normalised(kind, values)
+
+    def _set_values(self, kind: str, refs: list, values: list) -> None:
+        name = "s" + self._GETTERS.get(kind, "g?")[1:]
+        if not hasattr(self._slave, name):
+            raise TypeError(f"FMU '{self.name}': the master cannot set FMI 2.0 {kind} variables")
+        self._call(f"fmi2{name[0].upper()}{name[1:]}", getattr(self._slave, name), refs, values)
+
+    def _scalar_floats(self, names) -> bool:
+        """Whether every one of ``names`` is a scalar Real (Float64): the fast path's case."""
+        for n in names:
+            var = self.variable(n)
+            if var.type not in ("Real", "Float64") or self.shape(var):
+                return False
+        return True
+
+    def reader(self, names):
+        """A function returning the values of the outputs (or any variables) ``names``, typed
+        (orchestrator.values): Reals through :meth:`real_reader`, others one call per type."""
+        if self._scalar_floats(names):
+            return self.real_reader(names)
+        plan = _TypedPlan(self, names)
+        get = self._get_values
+
+        def read():
+            got = {kind: get(kind, refs, count) for kind, (refs, count) in plan.groups.items()}
+            return [got[kind][i] for kind, i in plan.picks]
+        return read
+
+    def writer(self, names):
+        """A function setting the variables ``names`` from a sequence of values of their types (an array's
+        element is written by writing the whole array, its other elements as they are)."""
+        if self._scalar_floats(names):
+            return self.real_writer(names)
+        plan = _TypedPlan(self, names)
+        get, put = self._get_values, self._set_values
+
+        def write(values):
+            for kind, (refs, count) in plan.groups.items():
+                whole = plan.whole_values(kind, values, lambda: get(kind, refs, count))
+                put(kind, refs, whole)
+        return write
 
     def _raw(self, function: str):
         """fmpy's ctypes function itself (argument types set, no Python wrapper): for the calls the master
@@ -315,10 +435,33 @@ class Fmu:
         return write
 
     def do_step(self, t: float, h: float):
-        self.time = t
+        """fmi2DoStep over [t, t + h] (s). A step the FMU discards because it asks to end the simulation
+        raises :class:`FmuTerminated` at fmi2LastSuccessfulTime (:meth:`_asks_to_terminate`); any other
+        status worse than a warning raises FmuError."""
+        self.time, logged = t, len(self.log)
         status = self._do_step(self._slave.component, t, h, 1)     # noSetFMUStatePriorToCurrentPoint
         if status > 1:
+            if status == _DISCARD and self._asks_to_terminate(logged):
+                raise FmuTerminated(self.name, self._last_successful_time(t))
             self._check("fmi2DoStep", status)
+
+    def _asks_to_terminate(self, logged: int) -> bool:
+        """After a discarded step: whether the FMU asks to end the simulation (fmi2GetBooleanStatus(
+        fmi2Terminated); False when it cannot say). A step it discards while logging a discard, an error
+        or worse (``self.log[logged:]``) failed, whatever the flag: pythonfmu 0.7 sets fmi2Terminated
+        on every discarded step."""
+        if any(line.startswith(("[DISCARD]", "[ERROR]", "[FATAL]")) for line in self.log[logged:]):
+            return False
+        try:
+            return bool(self._slave.getBooleanStatus(_TERMINATED))
+        except Exception:
+            return False
+
+    def _last_successful_time(self, fallback: float) -> float:
+        try:
+            return float(self._slave.getRealStatus(_LAST_SUCCESSFUL_TIME))
+        except Exception:
+            return fallback
 
     def get_state(self):
         return self._call("fmi2GetFMUstate", self._slave.getFMUstate)
@@ -335,3 +478,64 @@ class Fmu:
     def fixed_step(self):
         """The step (s) this FMU declares when it cannot handle a variable communication step, else None."""
         return declared_fixed_step(self.md, self.interface)
+
+
+def _size(shape: tuple) -> int:
+    n = 1
+    for d in shape:
+        n *= d
+    return n
+
+
+def _flatten(value):
+    for v in value:
+        if isinstance(v, (list, tuple)):
+            yield from _flatten(v)
+        else:
+            yield v
+
+
+def _normalised(kind: str, values) -> list:
+    """Values from fmpy as the master keeps them: Booleans 0/1, Strings as text (FMI 2.0 gives bytes)."""
+    if kind == "Boolean":
+        return [int(bool(v)) for v in values]
+    if kind == "String":
+        return [v.decode("utf-8", "replace") if isinstance(v, bytes) else ("" if v is None else v) for v in values]
+    if kind in ("Real", "Float64", "Float32"):
+        return [float(v) for v in values]
+    return list(values)
+
+
+class _TypedPlan:
+    """How to move the values of ``names`` in one FMI call per type: for each type the value references
+    of the variables involved (each once, whole arrays) and their value count, and where each name's
+    value sits in its type's values."""
+
+    def __init__(self, fmu, names):
+        self.groups, self.picks, self._starts = {}, [], {}
+        for name in names:
+            var, flat = fmu.element(name)
+            kind = "Enumeration" if var.type == "Enumeration" else var.type
+            refs, count = self.groups.setdefault(kind, ([], 0))
+            starts = self._starts.setdefault(kind, {})
+            if var.valueReference not in starts:
+                starts[var.valueReference] = count
+                refs.append(var.valueReference)
+                self.groups[kind] = (refs, count + _size(fmu.shape(var)))
+            self.picks.append((kind, starts[var.valueReference] + (flat or 0)))
+
+    def whole_values(self, kind: str, values, current) -> list:
+        """The whole values of ``kind``'s variables with ``values`` (one per name) put in place; ``current()``
+        reads them first when the names do not cover every element."""
+        refs, count = self.groups[kind]
+        mine = [(pos, v) for (k, pos), v in zip(self.picks, values) if k == kind]
+        whole = [None] * count
+        for pos, v in mine:
+            if isinstance(v, list):            # a whole array given as one value
+                whole[pos:pos + len(v)] = v
+            else:
+                whole[pos] = v
+        if any(v is None for v in whole):
+            now = current()
+            whole = [n if w is None else w for w, n in zip(whole, now)]
+        return whole

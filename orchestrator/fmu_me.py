@@ -18,9 +18,17 @@ The importer's part of FMI 2.0 (section 3.1), over each communication step [t, t
   the FMU goes to event mode, its discrete states are updated until it needs no more
   (fmi2NewDiscreteStates), and back to continuous-time mode, and the integrator is
   restarted;
-* a request to terminate, or a failing integration, is an :class:`FmuError` naming
-  the FMU, the time and the solver's message, or the FMI call that failed inside the
-  solver's callbacks (fmpy's own callbacks would swallow it: :func:`_solver`).
+* a request to terminate (``terminateSimulation`` from the event update or from
+  fmi2CompletedIntegratorStep) ends the run at that time (:class:`FmuTerminated`);
+* a failing integration is an :class:`FmuError` naming the FMU, the time and the
+  solver's message, or the FMI call that failed inside the solver's callbacks (fmpy's
+  own callbacks would swallow it: :func:`_solver`);
+* an input that is not a continuous Real (an Integer, a Boolean, a discrete Real ...) may
+  change only in event mode (FMI 2.0 section 3.2.3): when such a value changes, the FMU
+  goes to event mode at t, gets it, updates its discrete states and goes back.
+
+:class:`Fmu3ModelExchange` is the same for FMI 3.0 (fmi3UpdateDiscreteStates,
+fmi3GetContinuousStateDerivatives), over :class:`orchestrator.fmu3.Fmu3`'s typed access.
 """
 from __future__ import annotations
 
@@ -28,7 +36,9 @@ import math
 
 from fmpy.fmi2 import FMU2Model
 
+from .errors import FmuTerminated
 from .fmu import _FATAL, Fmu, FmuError
+from .fmu3 import Fmu3
 
 DEFAULT_TOLERANCE = 1e-8
 """Relative tolerance of the integration when the scenario gives none."""
@@ -80,6 +90,8 @@ class ModelExchangeFmu(Fmu):
     """A Model Exchange FMU that the master drives with ``do_step`` (see the module docstring)."""
 
     interface = "model_exchange"
+    _UPDATE = ("fmi2NewDiscreteStates", "newDiscreteStates")      #: the event update: (FMI name, fmpy method)
+    _DERIVATIVES = "getDerivatives"
 
     def __init__(self, path, instance_name: str, logging_on: bool = True, description=None):
         super().__init__(path, instance_name, logging_on, description)
@@ -95,25 +107,29 @@ class ModelExchangeFmu(Fmu):
         return bool(getattr(self.md.modelExchange, flag, False))
 
     def exit_initialization(self):
-        self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
+        self._call(self._fmi("ExitInitializationMode"), self._slave.exitInitializationMode)
         self._initialised = True
         self._update_discrete_states()
-        self._call("fmi2EnterContinuousTimeMode", self._slave.enterContinuousTimeMode)
+        self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
         md, fmu = self.md, self._slave
         self._solver = _solver(nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
                                get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
-                               get_dx=fmu.getDerivatives, get_z=fmu.getEventIndicators,
+                               get_dx=getattr(fmu, self._DERIVATIVES), get_z=fmu.getEventIndicators,
                                get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
                                input=_HeldInputs(), startTime=self.time, relativeTolerance=self.tolerance)
 
+    def _fmi(self, name: str) -> str:
+        """The FMI function's name in this FMU's version, for messages."""
+        return ("fmi3" if self.md.fmiVersion.startswith("3") else "fmi2") + name
+
     def _update_discrete_states(self):
-        """Event iteration (fmi2NewDiscreteStates until none is needed); remembers the next time event."""
-        needed = True
+        """Event iteration until no more is needed; remembers the next time event. A request to terminate
+        raises :class:`FmuTerminated` at the FMU's time."""
+        needed, call = True, self._UPDATE
         while needed:
-            needed, terminate, _, _, defined, next_time = self._call("fmi2NewDiscreteStates",
-                                                                     self._slave.newDiscreteStates)
+            needed, terminate, _, _, defined, next_time = self._call(call[0], getattr(self._slave, call[1]))
             if terminate:
-                raise FmuError(self.name, "fmi2NewDiscreteStates", self.time, "the FMU asked to terminate", self.log)
+                raise FmuTerminated(self.name, self.time)
         self._next_event = next_time if defined else None
 
     # --- anything set from outside may make the derivatives jump: restart the integrator -----------
@@ -140,6 +156,27 @@ class ModelExchangeFmu(Fmu):
             write(values)
         return write_held
 
+    def writer(self, names):
+        """As :meth:`Fmu.writer`; new values of inputs that are not continuous Reals are set in event mode
+        (and restart the integrator), once the FMU is initialised."""
+        if self._scalar_floats(names) and all(self.variable(n).variability == "continuous" for n in names):
+            return self.real_writer(names)
+        write, last = super().writer(names), [None]
+
+        def write_in_event_mode(values):
+            values = list(values)
+            if values == last[0]:
+                return
+            last[0] = values
+            self._restart = True
+            if not self._initialised:
+                return write(values)
+            self._call(self._fmi("EnterEventMode"), self._slave.enterEventMode)
+            write(values)
+            self._update_discrete_states()
+            self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
+        return write_in_event_mode
+
     def do_step(self, t: float, h: float):
         """Integrate [t, t + h] with the inputs as they were set at t."""
         self.time, end = t, t + h
@@ -163,15 +200,29 @@ class ModelExchangeFmu(Fmu):
             if time_event:   # at nextEventTime itself (FMI 2.0), not the ulp short of it that t + h may round to
                 time = self._next_event
             self.time = time
-            self._call("fmi2SetTime", self._slave.setTime, time)
+            self._call(self._fmi("SetTime"), self._slave.setTime, time)
             step_event, terminate = False, False
             if self.md.modelExchange.needsCompletedIntegratorStep:
-                step_event, terminate = self._call("fmi2CompletedIntegratorStep", self._slave.completedIntegratorStep)
+                step_event, terminate = self._call(self._fmi("CompletedIntegratorStep"),
+                                                   self._slave.completedIntegratorStep)
             if terminate:
-                raise FmuError(self.name, "fmi2CompletedIntegratorStep", time, "the FMU asked to terminate", self.log)
+                raise FmuTerminated(self.name, time)
             if state_event or time_event or step_event:
-                self._call("fmi2EnterEventMode", self._slave.enterEventMode)
+                self._call(self._fmi("EnterEventMode"), self._slave.enterEventMode)
                 self._update_discrete_states()
-                self._call("fmi2EnterContinuousTimeMode", self._slave.enterContinuousTimeMode)
+                self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
                 self._solver.reset(time)
         self.time = self._solver_time = end
+
+
+class Fmu3ModelExchange(ModelExchangeFmu, Fmu3):
+    """An FMI 3.0 Model Exchange FMU, integrated by the master like an FMI 2.0 one."""
+
+    _UPDATE = ("fmi3UpdateDiscreteStates", "updateDiscreteStates")
+    _DERIVATIVES = "getContinuousStateDerivatives"
+
+    def _library(self):
+        from fmpy.fmi3 import FMU3Model
+
+        return FMU3Model(guid=self.md.guid, unzipDirectory=self._folder,
+                         modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=self.name)

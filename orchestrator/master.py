@@ -3,21 +3,27 @@
 Each FMU steps at its own communication step, a whole multiple r_i of the master step
 h (``step_size`` under ``[fmus.<instance>]``; by default the step a fixed-step FMU
 declares, else h). At each master communication point t_k = t0 + k h (from a step
-counter) the master first reads the outputs that depend on no input (ModelStructure
-dependencies) of the FMUs whose step ends there, then goes through the FMUs in
-scenario order (Gauss-Seidel): at the start of each of its own steps it sets an
-FMU's inputs from the latest outputs of their sources and re-reads the outputs of
-an FMU with direct feedthrough, so the controller answers at t_k for inputs at t_k.
-Between its steps an FMU's outputs are held (sample and hold). Then it hands the
-row (every output of every FMU) to the recorder and steps every FMU whose step
-starts at t_k over [t_k, t_k + r_i h]. With every r_i = 1 this is the single-rate
-algorithm, value for value.
+counter) the master fills the row in the order :mod:`orchestrator.schedule` derives from
+what the FMUs declare (ModelStructure dependencies): first every output that depends on
+no fed input, then, along the direct-feedthrough graph, each FMU's inputs once their
+sources are final and its direct-feedthrough outputs right after; an algebraic loop (a
+cycle of direct feedthrough) is swept until its values change by less than
+``[master].loop_tolerance`` (relative to the value, absolute below 1), at most
+``loop_iterations`` sweeps. An FMU is read and fed only at the start of each of its own
+steps; between them its outputs are held (sample and hold). Then the row (every output of
+every FMU) goes to the recorder, and every FMU whose step starts at t_k steps over
+[t_k, t_k + r_i h]. Before the first exchange the row holds every output as the FMUs give
+it after initialisation, never a zero of the master's.
+
+An FMU that asks to end the simulation (:class:`~orchestrator.errors.FmuTerminated`) ends
+the run there: a last row at the time it reached, everything kept, not a failure.
 
 What is kept of the rows, and how, is the observers' business
 (:mod:`orchestrator.recording`); how long each call takes is a wrapper's
 (:mod:`orchestrator.timing`): neither is woven into the algorithm. An FMU with a
-contract is seen through its port maps (:mod:`orchestrator.ports`). The master calls
-only the functions every FMI 2.0 co-simulation FMU has: no FMU state, no rollback.
+contract is seen through its port maps (:mod:`orchestrator.ports`); an input fed from a
+file through :mod:`orchestrator.inputs`. The master calls only the functions every FMI
+co-simulation FMU has: no FMU state, no rollback.
 """
 from __future__ import annotations
 
@@ -32,24 +38,22 @@ import numpy as np
 from components.stepping import same_step, whole_steps
 
 from .contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
-from .errors import CosimError, InitialisationError
+from .errors import CosimError, FmuTerminated, InitialisationError
 from .fmu import FmuError, FmuFileError, open_fmu
+from .inputs import read_input_file
 from .ports import resolve
 from .process import InterruptHolder
 from .recording import MemoryObserver, Recorder, Results
 from .scenario import Scenario, ScenarioError
+from .schedule import Loop, Member, plan
+from .values import is_float, kind_family
 
 
 def _expand(fmu, name: str) -> list:
-    if name in fmu.variables:
-        return [name]
-    elements, i = [], 1
-    while f"{name}[{i}]" in fmu.variables:
-        elements.append(f"{name}[{i}]")
-        i += 1
-    if not elements:
-        raise ScenarioError(f"FMU '{fmu.name}' ({fmu.path.name}) has no variable '{name}'")
-    return elements
+    try:
+        return fmu.elements(name)
+    except KeyError:
+        raise ScenarioError(f"FMU '{fmu.name}' ({fmu.path.name}) has no variable '{name}'") from None
 
 
 def _pairs(fmus: dict, pairs) -> list:
@@ -93,23 +97,29 @@ def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
 
 @dataclass
 class _Member:
-    """One FMU in the loop: where its inputs come from and where its outputs go in the row."""
+    """One FMU in the loop: its outputs' place in the row and where its fed inputs come from."""
 
     fmu: object                  #: the loaded FMU (through its port maps)
-    input_names: list            #: its connected inputs
-    sources: list                #: row position of the source of each input
     output_names: list           #: all its outputs, recorded
     offset: int                  #: position of its first output in the row
-    feedthrough: bool            #: an output depends directly on a connected input
     step: float                  #: its communication step, s
     ratio: int                   #: its step in master steps
-    read: object = None          #: set once instantiated: () -> list of outputs
-    write: object = None         #: set once instantiated: (values) -> None
+    sources: dict                #: fed input -> row position of its source, or (table, column) of an input file
+    read_all: object = None      #: set once instantiated: () -> every output
 
-    def __post_init__(self):
-        self.end = self.offset + len(self.output_names)      #: one past its last output in the row
-        self.gather = (itemgetter(*self.sources) if len(self.sources) > 1 else
-                       (lambda row, p=self.sources[0]: (row[p],)) if self.sources else None)
+    @property
+    def end(self) -> int:
+        return self.offset + len(self.output_names)
+
+
+class LoopError(FmuError):
+    """An algebraic loop did not converge: names the loop, the time and the last residual."""
+
+    def __init__(self, loop: Loop, names: list, time: float, iterations: int, residual: float, tolerance: float):
+        RuntimeError.__init__(self, f"the algebraic loop {loop.describe()} (FMUs {', '.join(names)}) did not "
+                                    f"converge at t = {time:.6g} s: after {iterations} iterations the largest "
+                                    f"change is {residual:.3g} (loop_tolerance {tolerance:g})")
+        self.instance, self.call, self.time, self.log = ", ".join(names), "algebraic loop", time, []
 
 
 def _parameters(spec, step: float) -> dict:
@@ -120,31 +130,76 @@ def _parameters(spec, step: float) -> dict:
 
 
 def _wire(scenario: Scenario, fmus: dict, steps: dict):
-    """Check names and causalities and lay out the row; returns (members, initial links, names)."""
+    """Check names, causalities and types and lay out the row; returns (members, initial links, names)."""
     order = [s.name for s in scenario.fmus]
     for spec in scenario.fmus:
+        fmu = fmus[spec.name]
         for key in _parameters(spec, steps[spec.name]):
-            if key not in fmus[spec.name].variables:
+            try:
+                fmu.element(key)
+            except KeyError:
                 raise ScenarioError(f"[fmus.{spec.name}.parameters].{key}: FMU '{spec.name}' "
-                                    f"({fmus[spec.name].path.name}) has no variable '{key}'")
+                                    f"({fmu.path.name}) has no variable '{key}'") from None
     links, initial = _pairs(fmus, scenario.connections), _pairs(fmus, scenario.initial)
     outputs = {i: f.output_names() for i, f in fmus.items()}
     for ia, x, ib, y in links + initial:
         if x not in outputs[ia]:
             raise ScenarioError(f"'{ia}.{x}' is not an output of FMU '{ia}'")
-    for ia, x, ib, y in initial:
-        if order.index(ia) >= order.index(ib):
-            raise ScenarioError(f"initial connection {ia}.{x} -> {ib}.{y}: '{ia}' must come before '{ib}' in [fmus]")
+        a, b = fmus[ia].kind(x), fmus[ib].kind(y)
+        if kind_family(a) != kind_family(b):
+            raise ScenarioError(f"cannot connect {ia}.{x} (a {a}) to {ib}.{y} (a {b}): connections join like types")
+    _initial_order(order, initial)
     offsets, pos = {}, 0
     for i in order:
         offsets[i], pos = pos, pos + len(outputs[i])
-    members = []
-    for i in order:
-        mine = [(y, offsets[ia] + outputs[ia].index(x)) for ia, x, ib, y in links if ib == i]
-        feedthrough = bool(mine) and _feedthrough(fmus[i].md)
-        members.append(_Member(fmus[i], [y for y, _ in mine], [p for _, p in mine], outputs[i], offsets[i],
-                               feedthrough, steps[i], whole_steps(steps[i], scenario.step_size)))
+    fed = {i: {y: offsets[ia] + outputs[ia].index(x) for ia, x, ib, y in links if ib == i} for i in order}
+    for spec in scenario.inputs:
+        fmu = fmus[spec.fmu]
+        table = read_input_file(spec.file, fmu, f"{scenario.source}: [[inputs]] {spec.file}")
+        for column, name in enumerate(table.names):
+            if name in fed[spec.fmu]:
+                source = next(f"{ia}.{x}" for ia, x, ib, y in links if ib == spec.fmu and y == name)
+                raise ScenarioError(f"{scenario.source}: [[inputs]] {spec.file}: column {name!r} feeds "
+                                    f"{spec.fmu}.{name}, which the connection from {source} already feeds")
+            fed[spec.fmu][name] = (table, column)
+    members = [_Member(fmus[i], outputs[i], offsets[i], steps[i], whole_steps(steps[i], scenario.step_size),
+                       fed[i]) for i in order]
     return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
+
+
+def _initial_order(order: list, initial: list) -> list:
+    """The order in which the FMUs leave initialisation: each source of an [[initial]] link before its
+    receiver, the listing order breaking ties; a cycle of initial links is refused, naming it."""
+    before = {i: {ia for ia, x, ib, y in initial if ib == i and ia != i} for i in order}
+    for ia, x, ib, y in initial:
+        if ia == ib:
+            raise ScenarioError(f"initial connection {ia}.{x} -> {ib}.{y}: an FMU cannot initialise itself")
+    done = []
+    while len(done) < len(order):
+        ready = [i for i in order if i not in done and before[i] <= set(done)]
+        if not ready:
+            left = [i for i in order if i not in done]
+            raise ScenarioError(f"the [[initial]] links between {', '.join(left)} form a cycle: no FMU can leave "
+                                f"initialisation first")
+        done.append(ready[0])
+    return done
+
+
+def _schedule(members: list):
+    """The order of a communication point (:func:`orchestrator.schedule.plan`) for these members."""
+    infos, sources = [], {}
+    position = {}
+    for i, m in enumerate(members):
+        for j, name in enumerate(m.output_names):
+            position[m.offset + j] = (i, name)
+    for i, m in enumerate(members):
+        deps = m.fmu.dependencies()
+        infos.append(Member(m.fmu.name, tuple(m.sources), tuple(m.output_names),
+                            {o: deps.get(o) for o in m.output_names}, m.fmu.declares_dependencies()))
+        for name, source in m.sources.items():
+            if isinstance(source, int):
+                sources[i, name] = position[source]
+    return plan(infos, sources)
 
 
 def _calculated_parameters(fmus: dict) -> dict:
@@ -153,102 +208,163 @@ def _calculated_parameters(fmus: dict) -> dict:
             for name, v in fmu.variables.items() if v.causality == "calculatedParameter"}
 
 
-def _feedthrough(md) -> bool:
-    """An output depends directly on an input (ModelStructure; no dependencies listed means every one).
-    Dependencies on states or parameters are not feedthrough: Model Exchange outputs list their states."""
-    return any(u.dependencies is None or any(d.causality == "input" for d in u.dependencies) for u in md.outputs)
-
-
 def _initialise(scenario: Scenario, fmus: dict, members, initial, steps: dict) -> None:
-    """Instantiate, set parameters, then leave initialisation in order, applying initial links."""
+    """Instantiate (structural parameters first, in configuration mode), set parameters, then leave
+    initialisation in order, applying initial links."""
     for spec in scenario.fmus:
-        fmus[spec.name].instantiate(scenario.start_time, scenario.stop_time)
-        for key, value in _parameters(spec, steps[spec.name]).items():
-            fmus[spec.name].set(key, value)
-    for m in members:
+        fmu = fmus[spec.name]
+        params = _parameters(spec, steps[spec.name])
+        for key, value in params.items():
+            if fmu.variable(key).causality == "structuralParameter":
+                fmu.structural[key] = value
+        fmu.instantiate(scenario.start_time, scenario.stop_time)
+        for key, value in params.items():
+            try:
+                fmu.set(key, value)
+            except TypeError as exc:
+                raise ScenarioError(f"{scenario.source}: [fmus.{spec.name}.parameters].{key}: {exc}") from None
+    by_name = {m.fmu.name: m for m in members}
+    for name in _initial_order(list(by_name), initial):
+        m = by_name[name]
         for ia, x, ib, y in initial:
-            if ib == m.fmu.name:
+            if ib == name:
                 m.fmu.set(y, fmus[ia].get(x))
         m.fmu.exit_initialization()
-        m.read = _output_reader(m.fmu, m.output_names)
-        m.write = m.fmu.real_writer(m.input_names) if m.input_names else None
+        m.read_all = _checked_reader(m, m.output_names)
 
 
-def _output_reader(fmu, names):
-    """() -> the outputs ``names`` as floats: Reals through the FMU's fast reader, other numbers (Integer,
-    Boolean) one by one through their own getter. FMI 2.0 counts value references per type, so
-    fmi2GetReal on an Integer's reference would read some Real instead."""
-    kinds = [fmu.variable(n).type for n in names]
-    reals = [i for i, k in enumerate(kinds) if k in ("Real", "Float64")]
-    if len(reals) == len(names):
-        return fmu.real_reader(names)
-    for name, kind in zip(names, kinds):
-        if kind == "String":
-            raise ScenarioError(f"FMU '{fmu.name}': output {name} is a String, which the master cannot record")
-    others = [(i, n) for i, (n, k) in enumerate(zip(names, kinds)) if k not in ("Real", "Float64")]
-    read_reals = fmu.real_reader([names[i] for i in reals]) if reals else list
-
-    def read():
-        row = [0.0] * len(names)
-        for i, value in zip(reals, read_reals()):
-            row[i] = value
-        for i, name in others:
-            row[i] = float(fmu.get(name))
-        return row
-    return read
-
-
-def _not_finite(m, values, t: float) -> None:
-    """Raise FmuError naming the first output of ``m`` that is NaN or infinite (if any)."""
-    for name, value in zip(m.output_names, values):
-        if not math.isfinite(value):
-            raise FmuError(m.fmu.name, "fmi2GetReal", t, f"output {name} = {value!r} is not finite", m.fmu.log)
-
-
-def _exchange(members, row: list, t: float, k: int) -> None:
-    """Fill the row at the communication point t = t0 + k h (s), in Gauss-Seidel order.
-
-    An FMU is read and fed only at the start of its own steps (k a multiple of its
-    ratio); between them its outputs stay in the row (held). Every output read is
-    checked: the sum of finite values minus itself is 0, of a NaN or an infinity (or
-    an overflowing sum, then checked value by value) it is not.
-    """
-    for m in members:  # outputs that depend on no input are final right after the step ...
-        if not m.feedthrough and k % m.ratio == 0:
-            values = m.read()
+def _checked_reader(m: _Member, names):
+    """(t) -> the outputs ``names`` of ``m`` at t (s), each Real checked to be finite (the sum of finite values
+    minus itself is 0, of a NaN or an infinity, or an overflowing sum, it is not: then checked value by value)."""
+    read, fmu = m.fmu.reader(names), m.fmu
+    kinds = [fmu.kind(n) for n in names]
+    if all(is_float(k) for k in kinds):
+        def read_floats(t):
+            values = read()
             s = sum(values)
             if s - s:
-                _not_finite(m, values, t)
-            row[m.offset:m.end] = values
-    for m in members:  # ... the others are read once their inputs are set at t
-        if m.write is not None and k % m.ratio == 0:
-            m.fmu.time = t
-            m.write(m.gather(row))
-            if m.feedthrough:
-                values = m.read()
-                s = sum(values)
-                if s - s:
-                    _not_finite(m, values, t)
-                row[m.offset:m.end] = values
+                _not_finite(fmu, names, values, t)
+            return values
+        return read_floats
+    floats = [i for i, k in enumerate(kinds) if is_float(k)]
+
+    def read_typed(t):
+        values = read()
+        for i in floats:
+            if not math.isfinite(values[i]):
+                _not_finite(fmu, names, values, t)
+        return values
+    return read_typed
 
 
-def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None, pacer=None) -> Results:
+def _not_finite(fmu, names, values, t: float) -> None:
+    """Raise FmuError naming the first output that is NaN or infinite (if any)."""
+    for name, value in zip(names, values):
+        if isinstance(value, float) and not math.isfinite(value):
+            call = "fmi3GetFloat64" if fmu.md.fmiVersion.startswith("3") else "fmi2GetReal"
+            raise FmuError(fmu.name, call, t, f"output {name} = {value!r} is not finite", fmu.log)
+
+
+def _fill(members, row: list, t: float) -> None:
+    """Every output of every FMU into the row, as the FMUs give them at t (s)."""
+    for m in members:
+        row[m.offset:m.end] = m.read_all(t)
+
+
+def _read_op(m: _Member, names):
+    """(row, t, k) -> None: read ``names`` of ``m`` into their places in the row."""
+    read = m.read_all if list(names) == m.output_names else _checked_reader(m, list(names))
+    positions = [m.offset + m.output_names.index(n) for n in names]
+    a, b = positions[0], positions[-1] + 1
+    if positions == list(range(a, b)):
+        def read_slice(row, t, k):
+            row[a:b] = read(t)
+        return read_slice
+
+    def read_scattered(row, t, k):
+        for p, v in zip(positions, read(t)):
+            row[p] = v
+    return read_scattered
+
+
+def _write_op(m: _Member, names):
+    """(row, t, k) -> None: set the inputs ``names`` of ``m`` from their sources (row positions, input files)."""
+    fmu, write = m.fmu, m.fmu.writer(list(names))
+    sources = [m.sources[n] for n in names]
+    if all(isinstance(s, int) for s in sources):
+        gather = itemgetter(*sources) if len(sources) > 1 else (lambda row, p=sources[0]: (row[p],))
+
+        def write_connected(row, t, k):
+            fmu.time = t
+            write(gather(row))
+        return write_connected
+
+    def write_with_files(row, t, k):
+        fmu.time = t
+        write([row[s] if isinstance(s, int) else s[0].value(s[1], t) for s in sources])
+    return write_with_files
+
+
+def _compile(members, schedule, tolerance: float, iterations: int):
+    """[(ratio, op(row, t, k))]: the schedule as calls, each run at the steps of its FMU."""
+    def simple(op):
+        m = members[op.member]
+        return m.ratio, (_read_op(m, op.names) if op.kind == "read" else _write_op(m, op.names))
+
+    out = [simple(op) for op in schedule.first]
+    for op in schedule.ops:
+        out.append(_loop_op(members, op, [simple(o) for o in op.ops], tolerance, iterations)
+                   if isinstance(op, Loop) else simple(op))
+    return out
+
+
+def _loop_op(members, loop: Loop, ops, tolerance: float, iterations: int):
+    """(1, op): sweep the loop until its outputs change by at most ``tolerance`` relative (absolute below 1)."""
+    positions = [members[o.member].offset + members[o.member].output_names.index(n)
+                 for o in loop.ops if o.kind == "read" for n in o.names]
+    names = [members[i].fmu.name for i in loop.members]
+
+    def change(a, b) -> float:
+        if isinstance(a, float) or isinstance(b, float):
+            return abs(a - b) / max(abs(a), 1.0)
+        return 0.0 if a == b else math.inf
+
+    def solve(row, t, k):
+        before = [row[p] for p in positions]
+        residual = math.inf
+        for _ in range(iterations):
+            for ratio, fn in ops:
+                if k % ratio == 0:
+                    fn(row, t, k)
+            now = [row[p] for p in positions]
+            residual = max((change(a, b) for a, b in zip(now, before)), default=0.0)
+            if residual <= tolerance:
+                return
+            before = now
+        raise LoopError(loop, names, t, iterations, residual, tolerance)
+    return 1, solve
+
+
+def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None, pacer=None,
+        report=None) -> Results:
     """Run the scenario. ``fmu_paths`` maps built-in FMU names to files.
 
     ``observers`` receive the rows (:mod:`orchestrator.recording`); by default they are
     kept in memory and returned in the :class:`Results`. ``instrument(fmu)``, if given,
     wraps each loaded FMU (e.g. :class:`orchestrator.timing.TimedFmu`). ``pacer(k)``, if given, is
     called at the top of each communication point (e.g. :class:`orchestrator.realtime.Pacer`).
+    ``report(line)``, if given, is told of each algebraic loop found, before the first step.
 
     Raises ScenarioError before any FMU is instantiated for wiring problems,
     InitialisationError when an FMU refuses its parameters or fails to initialise
     (nothing was run), and CosimError, carrying the partial results, when an FMU fails
     or the run is interrupted. Every FMU is terminated and freed in all cases (except an
-    instance that returned fmi2Fatal, which FMI 2.0 forbids to call again).
+    instance that returned fmi2Fatal, which FMI 2.0 forbids to call again). An FMU that asks
+    to end the simulation ends the run normally: ``Results.stopped_by`` says which and when.
     """
     fmus, holder = {}, InterruptHolder()
     try:
-        results = _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer)
+        results = _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report)
     except CosimError as exc:
         exc.teardown = {name: fmu.closed_as for name, fmu in fmus.items()}
         exc.interrupted = exc.interrupted or holder.received
@@ -264,7 +380,7 @@ def _kept(recorder) -> str:
     return f"rows up to t = {recorder.last_time!r} s are kept"
 
 
-def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer) -> Results:
+def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report) -> Results:
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     memory = MemoryObserver() if observers is None else None
     recorder = Recorder([memory] if memory is not None else observers, guard=holder.deferred)
@@ -282,20 +398,28 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             fmus[spec.name] = fmu
         steps = fmu_steps(scenario, fmus)
         members, initial, names = _wire(scenario, fmus, steps)
+        schedule = _schedule(members)
         recorder.check(names, scenario.source)
+        kinds = [m.fmu.kind(v) for m in members for v in m.output_names]
         row = [0.0] * len(names)
-        calculated = {}
+        calculated, stopped = {}, [None]
         clock = _time.perf_counter
         wall0, t = clock(), t0
+        loops = [loop.describe() for loop in schedule.loops]
+        if report is not None:
+            for loop in loops:
+                report(f"algebraic loop: {loop}; solved by iteration")
 
         def results(complete: bool, message: str = "") -> Results:
             time, data = memory.arrays() if memory is not None else (np.zeros(0), np.zeros((0, len(names))))
             last = recorder.last_time if recorder.last_time is not None else float("nan")
             return Results(names, time, data, complete, message, clock() - wall0, h, recorder.rows_seen, last,
-                           dict(steps), calculated)
+                           dict(steps), calculated, stopped[0], loops)
 
         try:
             _initialise(scenario, fmus, members, initial, steps)
+            ops = _compile(members, schedule, scenario.loop_tolerance, scenario.loop_iterations)
+            _fill(members, row, t0)
         except (FmuError, FmuFileError) as exc:
             holder.hold()
             if holder.received:   # the interrupt landed inside an FMU's own code
@@ -304,25 +428,36 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             if isinstance(exc, FmuFileError):
                 raise
             raise InitialisationError(f"the run did not start: {exc}") from None
+        except FmuTerminated as exc:
+            holder.hold()
+            raise InitialisationError(f"the run did not start: {exc} (during initialisation)") from None
         except KeyboardInterrupt:
             holder.hold()
             raise
         calculated.update(_calculated_parameters(fmus))
-        recorder.start(names, n, steps)
+        recorder.start(names, n, steps, kinds)
         complete = False
         try:
-            for k in range(n + 1):
-                t = t0 + k * h
-                if pacer is not None:
-                    pacer(k)
-                _exchange(members, row, t, k)
-                recorder.add(k, t, row)
-                if k < n:
-                    for m in members:
-                        if k % m.ratio == 0:
-                            m.fmu.do_step(t, m.step)
-                if progress is not None:
-                    progress(k, n)
+            try:
+                for k in range(n + 1):
+                    t = t0 + k * h
+                    if pacer is not None:
+                        pacer(k)
+                    for ratio, op in ops:
+                        if k % ratio == 0:
+                            op(row, t, k)
+                    recorder.add(k, t, row)
+                    if k < n:
+                        for m in members:
+                            if k % m.ratio == 0:
+                                m.fmu.do_step(t, m.step)
+                    if progress is not None:
+                        progress(k, n)
+            except FmuTerminated as stop:       # the FMU ended the simulation: a last row where it stopped
+                stopped[0] = {"fmu": stop.instance, "time": stop.time}
+                t = stop.time
+                _fill(members, row, stop.time)
+                recorder.add(k + 1, stop.time, row)
             complete = True
         except FmuError as exc:
             holder.hold()

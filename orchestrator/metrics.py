@@ -77,7 +77,34 @@ class _PeakRate:
         return self.peak.value
 
 
-class MetricsObserver:
+class RunMetrics:
+    """What every run reports, with or without [metrics]: steps, the steps of each FMU, wall time and the
+    real-time factor (the observer of a run that only records)."""
+
+    def __init__(self, step_size: float):
+        self.step_size, self.steps = float(step_size), {}
+        self.rows, self.first_time, self.last_time = 0, None, None
+
+    def start(self, names, steps, fmu_steps=None):
+        self.steps = dict(fmu_steps or {})
+
+    def chunk(self, k, t, rows):
+        self.rows += len(t)
+        self.first_time = float(t[0]) if self.first_time is None else self.first_time
+        self.last_time = float(t[-1])
+
+    def finish(self, complete):
+        pass
+
+    def result(self, wall_time_s: float, calculated=None) -> dict:
+        out = {"steps": max(self.rows - 1, 0), "step_size_s": self.step_size, "fmu_steps_s": dict(self.steps),
+               "wall_time_s": wall_time_s}
+        simulated = (self.last_time - self.first_time) if self.rows else 0.0
+        out["real_time_factor"] = simulated / wall_time_s if wall_time_s > 0 else float("inf")
+        return out
+
+
+class MetricsObserver(RunMetrics):
     """The metrics of one run, updated from each chunk of rows (lists are per joint 1-3).
 
     Rates divide by the communication step of the instance that produces the signal,
@@ -175,12 +202,7 @@ class MetricsObserver:
         for key, name in (("plan_duration", "plan_duration_s"), ("time_scale", "plan_time_scale")):
             if key in self.spec and calculated and self.spec[key] in calculated:
                 out[name] = calculated[self.spec[key]]
-        out["steps"] = max(self.rows - 1, 0)
-        out["step_size_s"] = self.step_size
-        out["fmu_steps_s"] = dict(self.steps)
-        out["wall_time_s"] = wall_time_s
-        simulated = (self.last_time - self.first_time) if self.rows else 0.0
-        out["real_time_factor"] = simulated / wall_time_s if wall_time_s > 0 else float("inf")
+        out.update(super().result(wall_time_s))
         return out
 
 

@@ -44,9 +44,10 @@ class PlotData:
 
     def start(self, names, steps, fmu_steps=None):
         self.steps = dict(fmu_steps or {})
-        self.names = list(names) + ["error[1]", "error[2]", "error[3]"]
-        self._ref = signal_columns(names, self.spec["reference"])
-        self._meas = signal_columns(names, self.spec["measured"])
+        tracked = "reference" in self.spec       # a run without [metrics] keeps only the recorded signals
+        self.names = list(names) + (["error[1]", "error[2]", "error[3]"] if tracked else [])
+        self._ref = signal_columns(names, self.spec["reference"]) if tracked else []
+        self._meas = signal_columns(names, self.spec["measured"]) if tracked else []
         self._acc = (signal_columns(names, self.spec["reference_acceleration"])
                      if "reference_acceleration" in self.spec else [])
         if self._acc:
@@ -61,7 +62,10 @@ class PlotData:
         self._previous_acc, self.used = None, 0
 
     def chunk(self, k, t, rows):
-        parts = [rows, rows[:, self._ref] - rows[:, self._meas]]
+        if rows.dtype == object:     # typed columns: numbers as floats, text and bytes not drawn
+            rows = np.array([[float(v) if isinstance(v, (int, float)) else np.nan for v in r] for r in rows],
+                            dtype=float).reshape(rows.shape)
+        parts = [rows, rows[:, self._ref] - rows[:, self._meas]] if self._ref else [rows]
         if self._acc:
             acc = rows[:, self._acc]
             before = np.full((1, len(self._acc)), np.nan) if self._previous_acc is None else self._previous_acc
@@ -141,6 +145,31 @@ def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = 
         ax.legend(fontsize=8)
         files.append(_save(fig, out_dir / "reference_jerk.png"))
     return files
+
+
+def outputs_plot(data: PlotData, out_dir, label: str = "") -> Path:
+    """``outputs.png``: every recorded numeric output against time, one panel per FMU instance (a run
+    without [metrics]); Strings and Binary are not drawn."""
+    plt = _plt()
+    groups = {}
+    for name in data.names:
+        groups.setdefault(name.split(".", 1)[0], []).append(name)
+    fig, axes = plt.subplots(max(len(groups), 1), 1, figsize=(8, 2.2 + 2.0 * len(groups)), sharex=True,
+                             squeeze=False)
+    for ax, (instance, names) in zip(axes[:, 0], groups.items()):
+        drawn = 0
+        for name in names:
+            t, y = data.envelope(name)
+            if np.isfinite(y).any():
+                ax.plot(t, y[:, 0], lw=0.9, label=name.split(".", 1)[1])
+                drawn += 1
+        ax.set_ylabel(instance)
+        ax.grid(alpha=0.3)
+        if 0 < drawn <= 12:
+            ax.legend(fontsize=7, ncol=min(drawn, 4))
+    axes[0, 0].set_title(f"Recorded outputs {label}".strip())
+    axes[-1, 0].set_xlabel("t [s]")
+    return _save(fig, Path(out_dir) / "outputs.png")
 
 
 def comparison_plots(runs: dict, spec: dict, out_dir) -> list:

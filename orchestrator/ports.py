@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from .contracts import CONTRACTS, SI_ALIASES, SI_UNITS, ContractError, ContractVariable
 from .errors import ScenarioError
+from .values import expand_name, split_element
 
 
 @dataclass(frozen=True)
@@ -165,6 +166,7 @@ class MappedFmu:
         self._fmu = fmu
         self._ports = {p.contract: p for p in ports}
         used = {p.name for p in ports}
+        self._hidden = used - set(self._ports)
         self.variables = {**{p.contract: fmu.variables[p.name] for p in ports},
                           **{n: v for n, v in fmu.variables.items() if n not in used and n not in self._ports}}
 
@@ -172,7 +174,7 @@ class MappedFmu:
         return getattr(self._fmu, name)
 
     def __setattr__(self, name, value):
-        if name in ("_fmu", "_ports", "variables"):
+        if name in ("_fmu", "_ports", "variables", "_hidden"):
             object.__setattr__(self, name, value)
         else:
             setattr(self._fmu, name, value)     # e.g. the master's ``fmu.time``
@@ -181,13 +183,63 @@ class MappedFmu:
         return self._ports.get(name) or Port(name, name)
 
     def output_names(self) -> list:
-        return [n for n, v in self.variables.items() if v.causality == "output"]
+        return [n for name, v in self.variables.items() if v.causality == "output" for n in self.elements(name)]
+
+    def input_names(self) -> list:
+        return [n for name, v in self.variables.items() if v.causality == "input" for n in self.elements(name)]
 
     def variable(self, name: str):
-        try:
-            return self.variables[name]
-        except KeyError:
-            raise KeyError(f"FMU '{self._fmu.name}' ({self._fmu.path.name}) has no variable '{name}'") from None
+        return self.element(name)[0]
+
+    def element(self, name: str):
+        """As :meth:`orchestrator.fmu.Fmu.element`, by contract names (the FMU's names behind ports are hidden)."""
+        var = self.variables.get(name)
+        if var is not None:
+            return var, None
+        if split_element(name)[0] in self._hidden:
+            raise KeyError(f"FMU '{self._fmu.name}' ({self._fmu.path.name}) has no variable '{name}'")
+        return self._fmu.element(name)
+
+    def elements(self, name: str) -> list:
+        return expand_name(self.variables, self._fmu.shape, name, f"FMU '{self._fmu.name}' ({self._fmu.path.name})")
+
+    def kind(self, name: str) -> str:
+        return self.variable(name).type
+
+    def dependencies(self) -> dict:
+        """The FMU's output dependencies (:meth:`orchestrator.fmu.Fmu.dependencies`) by contract names."""
+        rename = {p.name: p.contract for p in self._ports.values()}
+        return {rename.get(out, out): None if ins is None else {rename.get(i, i) for i in ins}
+                for out, ins in self._fmu.dependencies().items()}
+
+    def reader(self, names):
+        """Values of ``names`` (contract names in SI; other variables as the FMU gives them)."""
+        ports = [self._port(n) for n in names]
+        raw = self._fmu.reader([p.name for p in ports])
+        if all(p.scale == 1.0 and p.offset == 0.0 for p in ports):
+            return raw
+        maps = [(i, p.scale, p.offset) for i, p in enumerate(ports) if p.scale != 1.0 or p.offset != 0.0]
+
+        def read():
+            values = raw()
+            for i, scale, offset in maps:
+                values[i] = scale * values[i] + offset
+            return values
+        return read
+
+    def writer(self, names):
+        ports = [self._port(n) for n in names]
+        raw = self._fmu.writer([p.name for p in ports])
+        if all(p.scale == 1.0 and p.offset == 0.0 for p in ports):
+            return raw
+        maps = [(i, p.scale, p.offset) for i, p in enumerate(ports) if p.scale != 1.0 or p.offset != 0.0]
+
+        def write(values):
+            values = list(values)
+            for i, scale, offset in maps:
+                values[i] = (values[i] - offset) / scale
+            raw(values)
+        return write
 
     def set(self, name: str, value):
         p = self._port(name)

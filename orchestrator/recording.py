@@ -54,6 +54,7 @@ class Recorder:
         self.observers = list(observers)
         self._guard = guard
         self.chunk_rows = int(chunk)
+        self._typed = False
         self._new_chunk(0)
         self.rows_seen = 0
         self.last_time = None
@@ -61,8 +62,10 @@ class Recorder:
         self._width = 0
 
     def _new_chunk(self, k0: int) -> None:
-        # flat float64 buffers, a new pair each chunk (observers may keep the arrays made of them)
-        self._k0, self._t, self._values = k0, array("d"), array("d")
+        # flat float64 buffers, a new pair each chunk (observers may keep the arrays made of them); a plain
+        # list when some column is not a float (integers exact, strings, bytes: an object array is handed on)
+        self._k0, self._t = k0, array("d")
+        self._values = array("d") if not self._typed else []
 
     def check(self, names: list, where: str) -> None:
         """Before the run: each observer that has ``check(names, where)`` checks the signals it will read
@@ -71,10 +74,15 @@ class Recorder:
             if hasattr(obs, "check"):
                 obs.check(list(names), where)
 
-    def start(self, names: list, steps: int, fmu_steps: dict) -> None:
+    def start(self, names: list, steps: int, fmu_steps: dict, kinds=None) -> None:
         """``steps``: the number of master steps the run will take (rows = steps + 1);
-        ``fmu_steps``: {instance: its communication step, s}."""
+        ``fmu_steps``: {instance: its communication step, s}; ``kinds``: each column's FMI type (None: all
+        Reals). A row with a column that is not a float goes to the observers as an object array."""
+        from .values import is_float
+
         self._width = len(names)
+        self._typed = kinds is not None and not all(is_float(k) for k in kinds)
+        self._new_chunk(self._k0)
         for obs in self.observers:
             obs.start(list(names), steps, dict(fmu_steps))
 
@@ -97,7 +105,11 @@ class Recorder:
         if not n:
             return
         t = np.frombuffer(self._t, dtype=float)
-        rows = np.frombuffer(self._values, dtype=float)[:n * self._width].reshape(n, self._width)
+        if self._typed:
+            rows = np.empty((n, self._width), dtype=object)
+            rows.ravel()[:] = self._values[:n * self._width]
+        else:
+            rows = np.frombuffer(self._values, dtype=float)[:n * self._width].reshape(n, self._width)
         self._new_chunk(k0 + n)
         self.rows_seen += n
         self.last_time = float(t[-1])
@@ -129,6 +141,8 @@ class Results:
     last_time_s: float = float("nan")              #: time of the last row produced, s
     fmu_steps_s: dict = field(default_factory=dict)   #: each instance's communication step, s
     calculated: dict = field(default_factory=dict)    #: calculated parameters after initialisation, by name
+    stopped_by: dict = None                        #: {"fmu", "time" (s)} when an FMU ended the run, else None
+    loops: list = field(default_factory=list)      #: the algebraic loops solved, described
 
     def column(self, name: str) -> np.ndarray:
         try:
@@ -161,12 +175,38 @@ class MemoryObserver:
         """(time (rows,), data (rows, columns))."""
         if not self._t:
             return np.zeros(0), np.zeros((0, len(self.names)))
-        return np.concatenate(self._t), np.concatenate(self._rows)
+        return np.concatenate(self._t), _numeric(np.concatenate(self._rows))
+
+
+def _numeric(data: np.ndarray) -> np.ndarray:
+    """Typed rows as floats when every value is a number a float holds exactly (integers within 2**53, as
+    Booleans 0/1 are); otherwise as they are (an object array: Strings, Binary, big integers)."""
+    if data.dtype != object:
+        return data
+    flat = data.ravel().tolist()
+    if all(isinstance(v, float) or (isinstance(v, int) and abs(v) <= 2**53) for v in flat):
+        return data.astype(float)
+    return data
 
 
 def csv_lines(t, rows) -> str:
     """Rows as CSV text: time, then the values, each float in its shortest round-trip repr."""
     return "".join(",".join(map(repr, [ti] + row)) + "\n" for ti, row in zip(t.tolist(), rows.tolist()))
+
+
+def typed_csv_lines(t, rows) -> str:
+    """Rows of any types as CSV text (:func:`orchestrator.values.to_text`): floats in repr, integers exactly,
+    Booleans 0/1, Strings as CSV fields, Binary as hex."""
+    from .values import to_text
+
+    return "".join(",".join([repr(ti)] + [to_text(v) for v in row]) + "\n" for ti, row in zip(t.tolist(), rows))
+
+
+def csv_header(names) -> str:
+    """The header line: ``time`` and the column names, each quoted where CSV needs it (``"m.A[1,2]"``)."""
+    from .values import csv_field
+
+    return ",".join(["time"] + [csv_field(n) for n in names]) + "\n"
 
 
 class CsvWriter:
@@ -200,7 +240,7 @@ class CsvWriter:
             fcntl.fcntl(self._proc.stdin.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
         except (ImportError, OSError):
             pass
-        self._send((",".join(["time"] + list(names)) + "\n").encode())
+        self._send(csv_header(names).encode())
 
     def _send(self, data: bytes):
         try:
@@ -214,6 +254,9 @@ class CsvWriter:
         return self._err.read().decode(errors="replace").strip()[-2000:] or f"exit status {self._proc.returncode}"
 
     def _write(self, t, rows):
+        if rows.dtype == object:     # typed columns: formatted here, sent as text
+            self._send(struct.pack("<qq", -1, 0) + typed_csv_lines(t, rows).encode())
+            return
         block = np.column_stack([t, rows]).astype("<f8")
         self._send(struct.pack("<qq", *block.shape) + block.tobytes())
 
@@ -255,6 +298,10 @@ def _write_from_pipe() -> None:
         out.write(header.decode())
         while (data := message()) is not None:
             rows, cols = struct.unpack("<qq", data[:16])
+            if rows == -1:                              # text, formatted by the sender
+                out.write(data[16:].decode())
+                out.flush()
+                continue
             if len(data) != 16 + 8 * rows * cols:
                 break                                   # the sender died in the middle of a block
             block = np.frombuffer(data[16:], dtype="<f8").reshape(rows, cols)

@@ -44,6 +44,14 @@ class FmuSpec:
 
 
 @dataclass(frozen=True)
+class InputSpec:
+    """``[[inputs]]``: a CSV file (time in s, then input names) whose columns feed inputs of one FMU."""
+
+    file: str                    #: path to the CSV file
+    fmu: str                     #: the instance whose inputs the columns name
+
+
+@dataclass(frozen=True)
 class Scenario:
     fmus: tuple                  #: FmuSpec, in Gauss-Seidel order
     connections: tuple           #: (from "inst.var", to "inst.var")
@@ -53,6 +61,9 @@ class Scenario:
     step_size: float             #: s
     metrics: dict
     source: str = "<built-in>"
+    loop_tolerance: float = 1e-10    #: algebraic loops: largest change relative to the value (absolute below 1)
+    loop_iterations: int = 50        #: algebraic loops: sweeps before the run fails
+    inputs: tuple = ()               #: InputSpec: inputs fed from files
 
     @property
     def built_in(self) -> tuple:
@@ -91,6 +102,13 @@ class Scenario:
         return replace(self, stop_time=stop, step_size=step)
 
 
+def check_times(start, stop, step, source) -> None:
+    """Raise ScenarioError unless start is finite, stop after it and the run a whole number of steps (s)."""
+    if isinstance(start, bool) or not isinstance(start, (int, float)) or not math.isfinite(start):
+        raise ScenarioError(f"{source}: [master].start_time = {start!r} must be a finite number")
+    _check_whole(float(start), _positive("stop_time", stop, source), _positive("step_size", step, source), source)
+
+
 def _check_whole(start, stop, step, source):
     if stop <= start:
         raise ScenarioError(f"{source}: [master].stop_time = {stop!r} must be after start_time = {start!r}")
@@ -106,15 +124,28 @@ def _positive(key, value, source, table="[master]"):
 
 
 def _expand_vectors(params: dict) -> dict:
-    """A list value sets the elements of a vector: ``Kp = [75, 75, 70]`` is ``Kp[1]``, ``Kp[2]``, ``Kp[3]``."""
+    """A list value sets the elements of a vector: ``Kp = [75, 75, 70]`` is ``Kp[1]``, ``Kp[2]``, ``Kp[3]``;
+    nested lists set an array's elements row-major: ``A = [[1, 0], [0, 1]]`` is ``A[1,1]`` .. ``A[2,2]``."""
     out = {}
     for key, value in params.items():
-        if isinstance(value, list) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                      for v in value):
-            out.update({f"{key}[{i}]": v for i, v in enumerate(value, start=1)})
-        else:
+        elements = _elements(value) if isinstance(value, list) and value else None
+        if elements is None:
             out[key] = value
+        else:
+            out.update({f"{key}[{','.join(map(str, index))}]": v for index, v in elements})
     return out
+
+
+def _elements(value, index=()):
+    """[(1-based index tuple, scalar)] of a (nested, rectangular) list of scalars; None if it is not one."""
+    if all(isinstance(v, list) for v in value):
+        parts = [_elements(v, index + (i,)) for i, v in enumerate(value, start=1)]
+        if any(p is None for p in parts) or len({len(p) for p in parts}) > 1 or not all(parts):
+            return None
+        return [e for p in parts for e in p]
+    if all(isinstance(v, (str, int, float)) for v in value):
+        return [(index + (i,), v) for i, v in enumerate(value, start=1)]
+    return None
 
 
 def _check_keys(where, table, allowed, source):
@@ -141,9 +172,10 @@ def _pairs(raw, key, source):
 
 def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed TOML document and build a :class:`Scenario`."""
-    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics"), source)
+    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs"), source)
     master = data.get("master", {})
-    _check_keys("[master]", master, ("start_time", "stop_time", "step_size"), source)
+    _check_keys("[master]", master, ("start_time", "stop_time", "step_size", "loop_tolerance", "loop_iterations"),
+                source)
     start = master.get("start_time", 0.0)
     if isinstance(start, bool) or not isinstance(start, (int, float)) or not math.isfinite(start):
         raise ScenarioError(f"{source}: [master].start_time = {start!r} must be a finite number")
@@ -210,7 +242,36 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     metrics = data.get("metrics", {})
     _check_keys("[metrics]", metrics, ("reference", "measured", "torque", "reference_acceleration",
                                        "reference_position", "position", "plan_duration", "time_scale"), source)
-    return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source)
+    tolerance = _positive("loop_tolerance", master.get("loop_tolerance", 1e-10), source)
+    iterations = master.get("loop_iterations", 50)
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+        raise ScenarioError(f"{source}: [master].loop_iterations = {iterations!r} must be a whole number >= 1")
+    inputs = _inputs(data.get("inputs", []), names, source, base_dir)
+    return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source,
+                    tolerance, iterations, inputs)
+
+
+def _inputs(raw, names, source, base_dir) -> tuple:
+    """The ``[[inputs]]`` tables: each a ``file`` (relative to the scenario) and the ``fmu`` it feeds."""
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{source}: [[inputs]] must be an array of tables")
+    out = []
+    for i, item in enumerate(raw):
+        where = f"{source}: [[inputs]] #{i + 1}"
+        _check_keys(f"[[inputs]] #{i + 1}", item, ("file", "fmu"), source)
+        file, fmu = item.get("file"), item.get("fmu")
+        if not isinstance(file, str) or not file:
+            raise ScenarioError(f"{where}: file = {file!r} must be the path of a CSV file")
+        if fmu not in names:
+            raise ScenarioError(f"{where}: fmu = {fmu!r} must be an FMU instance declared in [fmus] "
+                                f"({', '.join(sorted(names))})")
+        path = Path(file)
+        if base_dir is not None and not path.is_absolute():
+            path = base_dir / path
+        if not path.is_file():
+            raise ScenarioError(f"{where}: file = {file!r}: no such file ({path})")
+        out.append(InputSpec(str(path), fmu))
+    return tuple(out)
 
 
 def read_toml(path, what: str) -> dict:

@@ -48,7 +48,7 @@ from pathlib import Path
 from .contracts import CONTRACTS, SI_UNITS
 from .errors import ScenarioError
 from .fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
-from .master import _pairs, _parameters, _wire, fmu_steps
+from .master import _initial_order, _pairs, _parameters, _wire, fmu_steps
 from .ports import MappedFmu, Port, ports_for, unit_of
 from .scenario import Scenario
 
@@ -175,7 +175,8 @@ def _initial_values(scenario: Scenario, fmus: dict, steps: dict, initial) -> dic
     got, values = {}, {}
     try:
         with contextlib.ExitStack() as stack:
-            for spec in scenario.fmus:
+            for name in _initial_order([s.name for s in scenario.fmus], initial):
+                spec = scenario.fmu(name)
                 if spec.name not in needed:
                     continue
                 fmu = fmus[spec.name]

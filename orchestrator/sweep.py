@@ -464,9 +464,13 @@ def run_main(argv=None) -> int:
 
 def flatten_metrics(metrics: dict) -> dict:
     """metrics.json as columns: lists as ``<metric>[1]``..., tables as ``<metric>.<key>``; its ``wall_time_s``
-    (the co-simulation loop's) as ``cosim_wall_time_s``, since the sweep's ``wall_time_s`` is the whole run's."""
+    (the co-simulation loop's) as ``cosim_wall_time_s``, since the sweep's ``wall_time_s`` is the whole run's;
+    ``stopped_by`` as ``stopped_at_s``, the time an FMU ended the run (empty when none did)."""
     out = {}
     for key, value in metrics.items():
+        if key == "stopped_by":
+            out["stopped_at_s"] = value["time"] if value else None
+            continue
         key = "cosim_wall_time_s" if key == "wall_time_s" else key
         if isinstance(value, list):
             out.update({f"{key}[{i + 1}]": v for i, v in enumerate(value)})

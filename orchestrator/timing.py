@@ -47,5 +47,11 @@ class TimedFmu:
     def real_reader(self, names):
         return self._timed(self._fmu.real_reader(names))
 
+    def reader(self, names):
+        return self._timed(self._fmu.reader(names))
+
+    def writer(self, names):
+        return self._timed(self._fmu.writer(names))
+
     def real_writer(self, names):
         return self._timed(self._fmu.real_writer(names))

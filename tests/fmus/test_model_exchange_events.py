@@ -250,15 +250,15 @@ def test_a_nan_derivative_stops_the_integration_with_the_time(ball):
     assert np.all(np.isfinite(err.value.results.data)) and err.value.results.time[-1] < 0.5 + H
 
 
-def test_a_request_to_terminate_is_reported_at_its_time(ball):
+def test_a_request_to_terminate_ends_the_run_at_its_time(ball):
+    """terminateSimulation from the event update ends the run there: not a failure, a last row at the
+    event time (the third impact) holding the FMU's values after it, everything before it kept."""
     ref = exact(**MANY)
-    with pytest.raises(CosimError) as err:
-        run(scenario(ball, max_bounces=3, **MANY), {})
-    message = str(err.value)
-    assert "FMU 'ball'" in message and "fmi2NewDiscreteStates" in message and "terminate" in message
-    assert reported_time(message) == pytest.approx(ref.impacts[2], abs=1e-5)   # printed to 6 digits
-    kept = err.value.results
-    assert kept.time[-1] < ref.impacts[2] and kept.column("ball.bounces")[-1] == 2
+    res = run(scenario(ball, max_bounces=3, **MANY), {})
+    assert res.complete and res.stopped_by["fmu"] == "ball"
+    assert res.stopped_by["time"] == pytest.approx(ref.impacts[2], abs=1e-7)
+    assert res.time[-1] == res.stopped_by["time"] and res.time[-2] < ref.impacts[2] <= res.time[-2] + 1e-3
+    assert res.column("ball.bounces")[-2] == 2 and res.column("ball.bounces")[-1] == 3
 
 
 def test_a_wrong_guid_is_refused_by_the_fmu_at_instantiation(ball, tmp_path):
