@@ -4,6 +4,7 @@ terminate requests ending the run, a run without [metrics]. Real FMUs through th
 import csv
 import json
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -252,3 +253,15 @@ fmu = "plant"
     header2, body2 = _csv(tmp_path / "alone" / "results.csv")
     alone = np.array([[float(r[header2.index(f"plant.theta[{i}]")]) for i in (1, 2, 3)] for r in body2])
     assert np.array_equal(alone, theta)
+
+
+def test_the_readme_replay_example_follows_the_logged_run(fmu_paths, fmu_dir, tmp_path):
+    """examples/replay_torques.toml: torques logged every 5 ms, interpolated, keep the open-loop plant within
+    0.25 mrad of the coupled run over 2 s (0.04 mrad over the first second)."""
+    example = Path(__file__).resolve().parents[2] / "examples" / "replay_torques.toml"
+    assert main(["run", str(example), "--out", str(tmp_path / "replay"), "--fmu-dir", fmu_dir]) == 0
+    header, body = _csv(tmp_path / "replay" / "results.csv")
+    replay = np.array([[float(r[header.index(f"plant.theta[{i}]")]) for i in (1, 2, 3)] for r in body])
+    coupled = run(_star(2.0), fmu_paths).vector("plant.theta")
+    error = np.max(np.abs(replay - coupled), axis=1)
+    assert error[:2001].max() < 4e-5 and error.max() < 2.5e-4

@@ -59,7 +59,9 @@ def _assert_row_has_metrics(row, metrics):
         cells = sweep.flatten_metrics({key: value})
         for column, expected in cells.items():
             got = row[column]
-            if isinstance(expected, str):
+            if expected is None:            # e.g. stopped_at_s of a run that no FMU stopped
+                assert got == "", column
+            elif isinstance(expected, str):
                 assert got == expected, column
             else:   # exactly: the same deterministic co-simulation, written with repr
                 assert float(got) == expected, (column, got, expected)
