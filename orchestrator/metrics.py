@@ -112,10 +112,9 @@ class MetricsObserver(RunMetrics):
     """
 
     def __init__(self, spec: dict, step_size: float, mode: str = "", waypoints=None):
-        self.spec, self.step_size, self.mode = spec, float(step_size), mode
+        super().__init__(step_size)
+        self.spec, self.mode = spec, mode
         self.waypoints = None if waypoints is None else np.asarray(waypoints, float)
-        self.steps = {}
-        self.rows, self.first_time, self.last_time = 0, None, None
 
     def _step(self, signal: str) -> float:
         return self.steps.get(signal.split(".", 1)[0], self.step_size)
@@ -144,7 +143,7 @@ class MetricsObserver(RunMetrics):
                                 f"elements, measured {spec['measured']!r} has {width['measured']}")
 
     def start(self, names, steps, fmu_steps=None):
-        self.steps = dict(fmu_steps or {})
+        super().start(names, steps, fmu_steps)
         spec = self.spec
         col = lambda key: signal_columns(names, spec[key])  # noqa: E731
         self._ref, self._meas, self._tau = col("reference"), col("measured"), col("torque")
@@ -177,12 +176,7 @@ class MetricsObserver(RunMetrics):
         if self._path is not None and len(fresh["path"]):
             self._deviation = max(self._deviation, float(np.max(distance_to_polyline(fresh["path"][:, self._path],
                                                                                      self.waypoints))))
-        self.rows += len(t)
-        self.first_time = float(t[0]) if self.first_time is None else self.first_time
-        self.last_time = float(t[-1])
-
-    def finish(self, complete):
-        pass
+        super().chunk(k, t, rows)
 
     def result(self, wall_time_s: float, calculated=None) -> dict:
         """The metrics as plain numbers (for metrics.json); ``calculated``: the run's calculated parameters

@@ -82,10 +82,11 @@ def test_a_plant_listed_before_its_controller_gets_this_steps_torque(fmu_paths):
         assert np.array_equal(reordered.vector(name), listed.vector(name))
 
 
-def _ring(gain_path, k_a, stop=0.01, extra=""):
-    return parse_scenario(tomllib.loads(f"""
+def _ring(gain_path, k_a, extra=""):
+    """Two GainOffset FMUs in a ring: a.y = k_a * a.u + 1 feeds b.u, b.y = b.u feeds a.u."""
+    return f"""
 [master]
-stop_time = {stop}
+stop_time = 0.01
 step_size = 0.001
 {extra}
 [fmus.a]
@@ -93,19 +94,18 @@ fmu = "{gain_path}"
 parameters = {{ k = {k_a}, b = 1.0 }}
 [fmus.b]
 fmu = "{gain_path}"
-parameters = {{ k = 1.0, b = 0.0 }}
 [[connections]]
 from = "a.y"
 to = "b.u"
 [[connections]]
 from = "b.y"
 to = "a.u"
-"""))
+"""
 
 
 def test_a_loop_of_two_feedthrough_fmus_converges_to_its_fixed_point(gain):
     """y_a = u_a / 2 + 1 and y_b = u_b wired in a ring: the fixed point y = y / 2 + 1 is 2."""
-    res = run(_ring(gain, 0.5), {})
+    res = run(parse_scenario(tomllib.loads(_ring(gain, 0.5))), {})
     assert res.loops == ["a.y -> b.u ... b.y -> a.u (a and b declare no output dependencies: each output taken "
                          "to depend on each input)"]
     for name in ("a.y", "b.y"):
@@ -115,23 +115,7 @@ def test_a_loop_of_two_feedthrough_fmus_converges_to_its_fixed_point(gain):
 def test_a_diverging_loop_ends_the_run_naming_it(gain, tmp_path, capsys):
     """With a gain of 2 the iteration y <- 2 y + 1 runs away: exit 1, the loop, the time and the residual."""
     path = tmp_path / "ring.toml"
-    path.write_text(f"""
-[master]
-stop_time = 0.01
-step_size = 0.001
-loop_iterations = 30
-[fmus.a]
-fmu = "{gain}"
-parameters = {{ k = 2.0, b = 1.0 }}
-[fmus.b]
-fmu = "{gain}"
-[[connections]]
-from = "a.y"
-to = "b.u"
-[[connections]]
-from = "b.y"
-to = "a.u"
-""")
+    path.write_text(_ring(gain, 2.0, "loop_iterations = 30"))
     assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert "the algebraic loop a.y -> b.u ... b.y -> a.u" in err and "did not converge at t = 0 s" in err
