@@ -15,6 +15,14 @@ every FMU) goes to the recorder, and every FMU whose step starts at t_k steps ov
 [t_k, t_k + r_i h]. Before the first exchange the row holds every output as the FMUs give
 it after initialisation, never a zero of the master's.
 
+Under ``[master] scheme = "jacobi"`` (libcosim's fixed-step algorithm) every FMU steps on the
+outputs of the last communication point instead: at t_k every output is read, then every
+input is set from that row, then every FMU steps; no loop is detected or iterated. Before the
+first step the values propagate along the connections as libcosim's initialisation does:
+N - 1 rounds of "set every input, read every output" for N FMUs (a controller with direct
+feedthrough thus starts on its first inputs, as in libcosim). A connection may carry a linear
+transformation (``[[connections]] factor``, ``offset``): the input gets factor * source + offset.
+
 An FMU that asks to end the simulation (:class:`~orchestrator.errors.FmuTerminated`) ends
 the run there: a last row at the time it reached, everything kept, not a failure.
 
@@ -44,7 +52,7 @@ from .inputs import read_input_file
 from .ports import resolve
 from .process import InterruptHolder
 from .recording import MemoryObserver, Recorder, Results
-from .scenario import Scenario, ScenarioError
+from .scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario, ScenarioError
 from .schedule import Loop, Member, plan
 from .values import is_float, kind_family
 
@@ -95,6 +103,15 @@ def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
     return steps
 
 
+@dataclass(frozen=True)
+class _Transformed:
+    """A fed input's source that goes through a linear transformation: factor * row[position] + offset."""
+
+    position: int
+    factor: float
+    offset: float
+
+
 @dataclass
 class _Member:
     """One FMU in the loop: its outputs' place in the row and where its fed inputs come from."""
@@ -104,7 +121,8 @@ class _Member:
     offset: int                  #: position of its first output in the row
     step: float                  #: its communication step, s
     ratio: int                   #: its step in master steps
-    sources: dict                #: fed input -> row position of its source, or (table, column) of an input file
+    sources: dict                #: fed input -> row position of its source, a _Transformed one, or (table, column)
+                                 #: of an input file
     read_all: object = None      #: set once instantiated: () -> every output
 
     @property
@@ -153,6 +171,8 @@ def _wire(scenario: Scenario, fmus: dict, steps: dict):
     for i in order:
         offsets[i], pos = pos, pos + len(outputs[i])
     fed = {i: {y: offsets[ia] + outputs[ia].index(x) for ia, x, ib, y in links if ib == i} for i in order}
+    for (ia, x, ib, y), (factor, offset) in _transformed_links(scenario, fmus).items():
+        fed[ib][y] = _Transformed(fed[ib][y], factor, offset)
     for spec in scenario.inputs:
         fmu = fmus[spec.fmu]
         table = read_input_file(spec.file, fmu, f"{scenario.source}: [[inputs]] {spec.file}")
@@ -165,6 +185,21 @@ def _wire(scenario: Scenario, fmus: dict, steps: dict):
     members = [_Member(fmus[i], outputs[i], offsets[i], steps[i], whole_steps(steps[i], scenario.step_size),
                        fed[i]) for i in order]
     return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
+
+
+def _transformed_links(scenario: Scenario, fmus: dict) -> dict:
+    """{(ia, x, ib, y): (factor, offset)}: the scalar links of the connections that carry a transformation,
+    which joins floating-point variables only."""
+    out = {}
+    for (a, b), transform in scenario.transforms.items():
+        for ia, x, ib, y in _pairs(fmus, [(a, b)]):
+            kinds = fmus[ia].kind(x), fmus[ib].kind(y)
+            if not all(is_float(k) for k in kinds):
+                raise ScenarioError(f"{scenario.source}: the connection {a} -> {b} has a linear transformation "
+                                    f"(factor {transform[0]!r}, offset {transform[1]!r}), but {ia}.{x} -> {ib}.{y} "
+                                    f"joins a {kinds[0]} to a {kinds[1]}: only Reals are transformed")
+            out[ia, x, ib, y] = transform
+    return out
 
 
 def _initial_order(order: list, initial: list) -> list:
@@ -199,6 +234,8 @@ def _schedule(members: list):
         for name, source in m.sources.items():
             if isinstance(source, int):
                 sources[i, name] = position[source]
+            elif isinstance(source, _Transformed):
+                sources[i, name] = position[source.position]
     return plan(infos, sources)
 
 
@@ -299,10 +336,17 @@ def _write_op(m: _Member, names):
             write(gather(row))
         return write_connected
 
-    def write_with_files(row, t, k):
+    def value(s, row, t):
+        if isinstance(s, int):
+            return row[s]
+        if isinstance(s, _Transformed):
+            return s.factor * row[s.position] + s.offset
+        return s[0].value(s[1], t)
+
+    def write_transformed(row, t, k):
         fmu.time = t
-        write([row[s] if isinstance(s, int) else s[0].value(s[1], t) for s in sources])
-    return write_with_files
+        write([value(s, row, t) for s in sources])
+    return write_transformed
 
 
 def _compile(members, schedule, tolerance: float, iterations: int):
@@ -316,6 +360,19 @@ def _compile(members, schedule, tolerance: float, iterations: int):
         out.append(_loop_op(members, op, [simple(o) for o in op.ops], tolerance, iterations)
                    if isinstance(op, Loop) else simple(op))
     return out
+
+
+def _jacobi(members):
+    """(ops, prelude) of the Jacobi scheme: [(ratio, op)] reading every output, then setting every input from
+    that row; and prelude(row, t) -> None, the N - 1 rounds of set and read that precede the first step."""
+    reads = [(m.ratio, _read_op(m, m.output_names)) for m in members if m.output_names]
+    writes = [(m.ratio, _write_op(m, list(m.sources))) for m in members if m.sources]
+
+    def prelude(row, t):
+        for _ in range(len(members) - 1):
+            for _, op in writes + reads:
+                op(row, t, 0)
+    return reads + writes, prelude
 
 
 def _loop_op(members, loop: Loop, ops, tolerance: float, iterations: int):
@@ -374,6 +431,10 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     return results
 
 
+def _or(value, default):
+    return default if value is None else value
+
+
 def _kept(recorder) -> str:
     if recorder.last_time is None:
         return "no rows were recorded"
@@ -398,17 +459,21 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             fmus[spec.name] = fmu
         steps = fmu_steps(scenario, fmus)
         members, initial, names = _wire(scenario, fmus, steps)
-        schedule = _schedule(members)
+        jacobi = scenario.scheme == "jacobi"
+        schedule = None if jacobi else _schedule(members)
         recorder.check(names, scenario.source)
         kinds = [m.fmu.kind(v) for m in members for v in m.output_names]
         row = [0.0] * len(names)
         calculated, stopped = {}, [None]
         clock = _time.perf_counter
         wall0, t = clock(), t0
-        loops = [loop.describe() for loop in schedule.loops]
+        loops = [] if jacobi else [loop.describe() for loop in schedule.loops]
         if report is not None:
             for loop in loops:
                 report(f"algebraic loop: {loop}; solved by iteration")
+            unused = [key for key in ("loop_tolerance", "loop_iterations") if getattr(scenario, key) is not None]
+            if jacobi and unused:
+                report(f"scheme = 'jacobi': {' and '.join(unused)} ignored (no algebraic loop is iterated)")
 
         def results(complete: bool, message: str = "") -> Results:
             time, data = memory.arrays() if memory is not None else (np.zeros(0), np.zeros((0, len(names))))
@@ -418,8 +483,14 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
 
         try:
             _initialise(scenario, fmus, members, initial, steps)
-            ops = _compile(members, schedule, scenario.loop_tolerance, scenario.loop_iterations)
+            if jacobi:
+                ops, prelude = _jacobi(members)
+            else:
+                ops = _compile(members, schedule, _or(scenario.loop_tolerance, LOOP_TOLERANCE),
+                               _or(scenario.loop_iterations, LOOP_ITERATIONS))
             _fill(members, row, t0)
+            if jacobi:
+                prelude(row, t0)
         except (FmuError, FmuFileError) as exc:
             holder.hold()
             if holder.received:   # the interrupt landed inside an FMU's own code

@@ -21,6 +21,11 @@ from .errors import ScenarioError
 from .ports import parse_ports
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
+SCHEMES = ("gauss_seidel", "jacobi")
+"""``[master].scheme``: Gauss-Seidel in dependency order (ours, the default), or Jacobi (libcosim's: every FMU
+steps on the outputs of the last communication point)."""
+LOOP_TOLERANCE, LOOP_ITERATIONS = 1e-10, 50
+"""What ``loop_tolerance`` and ``loop_iterations`` are when a scenario does not set them."""
 
 
 @dataclass(frozen=True)
@@ -34,6 +39,12 @@ class FmuSpec:
     ports: dict = field(default_factory=dict)   #: contract variable -> ports.PortSpec
     interface: str = ""          #: "co_simulation", "model_exchange" or "" (co-simulation if it has it)
     tolerance: float = None      #: relative tolerance of a model-exchange FMU's integration (None: 1e-8)
+    built_in: str = ""           #: which of our FMUs the file ``fmu`` is a copy of (an archive's), or ""
+
+    @property
+    def model(self) -> str:
+        """Which of our FMUs the instance runs (by name, or a copy of one, e.g. an archive's), or "" for another."""
+        return self.fmu if self.fmu in BUILTIN_FMUS else self.built_in
 
     def step(self, master_step: float, fixed: float = None) -> float:
         """Its communication step (s): the scenario's, else ``fixed`` (the step a fixed-step FMU declares,
@@ -61,9 +72,14 @@ class Scenario:
     step_size: float             #: s
     metrics: dict
     source: str = "<built-in>"
-    loop_tolerance: float = 1e-10    #: algebraic loops: largest change relative to the value (absolute below 1)
-    loop_iterations: int = 50        #: algebraic loops: sweeps before the run fails
+    loop_tolerance: float = None     #: algebraic loops: largest change relative to the value (absolute below 1);
+                                     #: None: not set (LOOP_TOLERANCE)
+    loop_iterations: int = None      #: algebraic loops: sweeps before the run fails; None: not set (LOOP_ITERATIONS)
     inputs: tuple = ()               #: InputSpec: inputs fed from files
+    scheme: str = "gauss_seidel"     #: SCHEMES
+    transforms: dict = field(default_factory=dict)
+    """{(from, to): (factor, offset)} of the connections that carry a linear transformation: to = factor * from
+    + offset, in the units the master sees (SI through port maps)."""
 
     @property
     def built_in(self) -> tuple:
@@ -174,8 +190,8 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     """Validate a parsed TOML document and build a :class:`Scenario`."""
     _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs"), source)
     master = data.get("master", {})
-    _check_keys("[master]", master, ("start_time", "stop_time", "step_size", "loop_tolerance", "loop_iterations"),
-                source)
+    _check_keys("[master]", master, ("start_time", "stop_time", "step_size", "loop_tolerance", "loop_iterations",
+                                      "scheme"), source)
     start = master.get("start_time", 0.0)
     if isinstance(start, bool) or not isinstance(start, (int, float)) or not math.isfinite(start):
         raise ScenarioError(f"{source}: [master].start_time = {start!r} must be a finite number")
@@ -191,7 +207,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     specs = []
     for name, table in fmus_raw.items():
         _check_keys(f"[fmus.{name}]", table, ("fmu", "parameters", "step_size_parameter", "contract", "step_size",
-                                              "ports", "interface", "tolerance"), source)
+                                              "ports", "interface", "tolerance", "built_in"), source)
         fmu = table.get("fmu")
         if not isinstance(fmu, str) or not fmu:
             raise ScenarioError(f"{source}: [fmus.{name}].fmu = {fmu!r} must be a built-in name or an .fmu path")
@@ -229,8 +245,13 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
         tolerance = table.get("tolerance")
         if tolerance is not None:
             tolerance = _positive("tolerance", tolerance, source, f"[fmus.{name}]")
-        specs.append(FmuSpec(name, fmu, dict(params), ssp, contract, own_step, ports, interface, tolerance))
-    connections = _pairs(data.get("connections", []), "connections", source)
+        built_in = table.get("built_in", "")
+        if built_in and (built_in not in BUILTIN_FMUS or fmu in BUILTIN_FMUS):
+            raise ScenarioError(f"{source}: [fmus.{name}].built_in = {built_in!r} names which of our FMUs "
+                                f"({', '.join(BUILTIN_FMUS)}) the file given by fmu is a copy of")
+        specs.append(FmuSpec(name, fmu, dict(params), ssp, contract, own_step, ports, interface, tolerance,
+                             built_in))
+    connections, transforms = _connections(data.get("connections", []), source)
     initial = _pairs(data.get("initial", []), "initial", source)
     names = {s.name for s in specs}
     for key, pairs in (("connections", connections), ("initial", initial)):
@@ -242,13 +263,39 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     metrics = data.get("metrics", {})
     _check_keys("[metrics]", metrics, ("reference", "measured", "torque", "reference_acceleration",
                                        "reference_position", "position", "plan_duration", "time_scale"), source)
-    tolerance = _positive("loop_tolerance", master.get("loop_tolerance", 1e-10), source)
-    iterations = master.get("loop_iterations", 50)
-    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+    tolerance = master.get("loop_tolerance")
+    if tolerance is not None:
+        tolerance = _positive("loop_tolerance", tolerance, source)
+    iterations = master.get("loop_iterations")
+    if iterations is not None and (isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1):
         raise ScenarioError(f"{source}: [master].loop_iterations = {iterations!r} must be a whole number >= 1")
+    scheme = master.get("scheme", "gauss_seidel")
+    if scheme not in SCHEMES:
+        raise ScenarioError(f"{source}: [master].scheme = {scheme!r} must be one of {list(SCHEMES)}")
     inputs = _inputs(data.get("inputs", []), names, source, base_dir)
     return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source,
-                    tolerance, iterations, inputs)
+                    tolerance, iterations, inputs, scheme, transforms)
+
+
+def _connections(raw, source) -> tuple:
+    """(pairs, {(from, to): (factor, offset)}) of ``[[connections]]``: from, to and an optional linear
+    transformation, to = factor * from + offset (``factor`` default 1, ``offset`` default 0; Reals only)."""
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{source}: [[connections]] must be an array of tables")
+    plain, transforms = [], {}
+    for i, item in enumerate(raw):
+        _check_keys(f"[[connections]] #{i + 1}", item, ("from", "to", "factor", "offset"), source)
+        plain.append({k: v for k, v in item.items() if k in ("from", "to")})
+        values = []
+        for key, default in (("factor", 1.0), ("offset", 0.0)):
+            value = item.get(key, default)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ScenarioError(f"{source}: [[connections]] #{i + 1}: {key} = {value!r} must be a finite number")
+            values.append(float(value))
+        if values != [1.0, 0.0]:
+            transforms[item.get("from"), item.get("to")] = tuple(values)
+    pairs = _pairs(plain, "connections", source)
+    return pairs, transforms
 
 
 def _inputs(raw, names, source, base_dir) -> tuple:
