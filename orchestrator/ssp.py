@@ -20,9 +20,20 @@ What the scenario carries becomes SSP:
 * port maps (:mod:`orchestrator.ports`) become connections to the FMU's own variable
   names with an ``ssc:LinearTransformation`` (target = factor * source + offset) where the
   units or a scale and offset differ; parameters and initial values are converted;
+* a connection's own linear transformation (``[[connections]] factor``, ``offset``) is
+  folded into the same ``ssc:LinearTransformation``; where the two connectors' units
+  differ, the connection says ``suppressUnitConversion="true"``: the transformation already
+  converts (SSP 1.0 would otherwise convert the units as well, before the transformation);
 * the master step is the DefaultExperiment's OSP ``FixedStepAlgorithm baseStepSize``
   (libcosim crashes without a step); each component's own step is an OSP
-  ``StepSizeHint``, which libcosim turns into its step-size decimation factor.
+  ``StepSizeHint``, which libcosim turns into its step-size decimation factor;
+* what SSP cannot say goes into annotations of our own (``type="org.delta-cosim"``, namespace
+  :data:`DC`), which other tools ignore as SSP requires: at the top level (``dc:Scenario``) the
+  base step, the scheme and loop settings, the ``[[initial]]`` links and ``[metrics]``; in
+  each component (``dc:Component``) which of our FMUs it is, its contract, port maps,
+  ``step_size_parameter`` and the parameters as the scenario gives them (names and SI).
+  :mod:`orchestrator.ssp_in` reads them back, so that ``delta-cosim run`` on the archive
+  gives the scenario's results to the last bit.
 
 Refused with a :class:`~orchestrator.errors.ScenarioError` naming the instance: a Model
 Exchange FMU or one without co-simulation, an FMI 3.0 FMU (libcosim and fmpy.ssp run FMI
@@ -48,7 +59,7 @@ from pathlib import Path
 from .contracts import CONTRACTS, SI_UNITS
 from .errors import ScenarioError
 from .fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
-from .master import _initial_order, _pairs, _parameters, _wire, fmu_steps
+from .master import _initial_order, _pairs, _parameters, _transformed_links, _wire, fmu_steps
 from .ports import MappedFmu, Port, ports_for, unit_of
 from .scenario import Scenario
 
@@ -57,10 +68,14 @@ NAMESPACES = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "dc": "urn:delta-cosim:ssp:1",
 }
 """The prefixes are written literally: libcosim's parser (boost property_tree) matches ``ssd:``, ``ssc:``,
 ``ssv:`` and ``osp:`` as text, not by namespace."""
 OSP = "com.opensimulationplatform"
+DC = NAMESPACES["dc"]
+OURS = "org.delta-cosim"
+"""The type of our annotations, and their namespace."""
 SYSTEM_SSV = "resources/parameters.ssv"
 _SSV_TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -105,14 +120,15 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
         steps = fmu_steps(scenario, fmus)
         _, initial, _ = _wire(scenario, fmus, steps)      # our master's checks of names and causalities
         links = _pairs(fmus, scenario.connections)
+        transformed = _transformed_links(scenario, fmus)
         linked = _initial_values(scenario, fmus, steps, initial)
     sources = _archive_names(files)
     components = tuple(Component(spec.name, sources[spec.name], steps[spec.name],
                                  _values(scenario, spec, fmus[spec.name], ports[spec.name], steps[spec.name],
                                          {y: v for (ib, y), v in linked.items() if ib == spec.name}))
                        for spec in scenario.fmus)
-    connections = [_connection(ports, ia, x, ib, y) for ia, x, ib, y in links]
-    members = {"SystemStructure.ssd": _xml(_ssd(scenario, fmus, ports, components, connections))}
+    connections = [_connection(ports, ia, x, ib, y, transformed.get((ia, x, ib, y))) for ia, x, ib, y in links]
+    members = {"SystemStructure.ssd": _xml(_ssd(scenario, fmus, ports, components, connections, transformed))}
     members.update({_ssv_name(c.name): _xml(_ssv(c.name, c.values)) for c in components if c.values})
     fmpy_values = _fmpy_values(fmus, components)
     members[SYSTEM_SSV] = _xml(_ssv("parameters", fmpy_values))
@@ -225,13 +241,19 @@ def _values(scenario: Scenario, spec, fmu, ports: dict, step: float, linked: dic
     return out
 
 
-def _connection(ports: dict, ia: str, x: str, ib: str, y: str) -> tuple:
+def _connection(ports: dict, ia: str, x: str, ib: str, y: str, transform=None) -> tuple:
     """(start element, start connector, end element, end connector, (factor, offset) or None).
 
     Our master reads SI = s_a * a + o_a from the source and writes b = (SI - o_b) / s_b, so
-    b = (s_a / s_b) * a + (o_a - o_b) / s_b: SSP's LinearTransformation from source to target."""
+    b = (s_a / s_b) * a + (o_a - o_b) / s_b: SSP's LinearTransformation from source to target.
+    With the connection's own transformation SI_b = F * SI_a + O (``transform``: (F, O)),
+    b = (F s_a / s_b) * a + (F o_a + O - o_b) / s_b."""
     pa, pb = _port(ports[ia], x), _port(ports[ib], y)
-    factor, offset = pa.scale / pb.scale, (pa.offset - pb.offset) / pb.scale
+    if transform is None:
+        factor, offset = pa.scale / pb.scale, (pa.offset - pb.offset) / pb.scale
+    else:
+        f, o = transform
+        factor, offset = f * pa.scale / pb.scale, (f * pa.offset + o - pb.offset) / pb.scale
     return ia, pa.name, ib, pb.name, None if (factor == 1.0 and offset == 0.0) else (factor, offset)
 
 
@@ -297,7 +319,7 @@ def _unit_definitions(fmus: dict, used: set) -> dict:
     return defs
 
 
-def _ssd(scenario: Scenario, fmus: dict, ports: dict, components, connections) -> ET.Element:
+def _ssd(scenario: Scenario, fmus: dict, ports: dict, components, connections, transformed: dict) -> ET.Element:
     root = _el(None, "ssd:SystemStructureDescription", **{f"xmlns:{k}": v for k, v in NAMESPACES.items()},
                name=Path(scenario.source).stem, version="1.0")
     system = _el(root, "ssd:System", name=Path(scenario.source).stem,
@@ -319,11 +341,15 @@ def _ssd(scenario: Scenario, fmus: dict, ports: dict, components, connections) -
         if comp.values:
             _el(_el(element, "ssd:ParameterBindings"), "ssd:ParameterBinding",
                 type="application/x-ssp-parameter-set", source=_ssv_name(comp.name))
-        hint = _el(_el(element, "ssd:Annotations"), "ssc:Annotation", type=OSP)
+        annotations = _el(element, "ssd:Annotations")
+        hint = _el(annotations, "ssc:Annotation", type=OSP)      # first: libcosim reads this one
         _el(hint, "osp:StepSizeHint", value=_number(comp.step))
+        _component_annotation(_el(annotations, "ssc:Annotation", type=OURS), scenario.fmu(comp.name))
     wires = _el(system, "ssd:Connections")
     for a, x, b, y, transform in connections:
-        wire = _el(wires, "ssd:Connection", startElement=a, startConnector=x, endElement=b, endConnector=y)
+        differ = units.get((a, x)) != units.get((b, y))     # the transformation converts; SSP must not again
+        wire = _el(wires, "ssd:Connection", startElement=a, startConnector=x, endElement=b, endConnector=y,
+                   suppressUnitConversion="true" if differ else None)
         if transform is not None:
             _el(wire, "ssc:LinearTransformation", factor=_number(transform[0]), offset=_number(transform[1]))
     used.discard(None)
@@ -336,7 +362,59 @@ def _ssd(scenario: Scenario, fmus: dict, ports: dict, components, connections) -
                      stopTime=_number(scenario.stop_time))
     algorithm = _el(_el(_el(experiment, "ssd:Annotations"), "ssc:Annotation", type=OSP), "osp:Algorithm")
     _el(algorithm, "osp:FixedStepAlgorithm", baseStepSize=_number(scenario.step_size))
+    _scenario_annotation(_el(_el(root, "ssd:Annotations"), "ssc:Annotation", type=OURS), scenario, transformed)
     return root
+
+
+# --- our annotations: what SSP cannot say (read back by orchestrator.ssp_in) -----------------------------------
+
+def _text(value) -> tuple:
+    """(type, text) of a scenario value: "bool", "int", "float" or "str"."""
+    if isinstance(value, bool):
+        return "bool", "true" if value else "false"
+    if isinstance(value, int):
+        return "int", str(value)
+    if isinstance(value, float):
+        return "float", repr(value)
+    return "str", str(value)
+
+
+def _scenario_annotation(parent, scenario: Scenario, transformed: dict) -> None:
+    """``dc:Scenario``: the base step, the scheme and loop settings, the [[initial]] links, [metrics] and the
+    connections' own transformations (scalar links, in the master's terms; the SSD's LinearTransformation
+    holds them folded with the port maps)."""
+    attrs = {"version": "1", "stepSize": _number(scenario.step_size), "scheme": scenario.scheme}
+    if scenario.loop_tolerance is not None:
+        attrs["loopTolerance"] = _number(scenario.loop_tolerance)
+    if scenario.loop_iterations is not None:
+        attrs["loopIterations"] = str(scenario.loop_iterations)
+    root = _el(parent, "dc:Scenario", **attrs)
+    for a, b in scenario.initial:
+        _el(root, "dc:Initial", **{"from": a, "to": b})
+    for (ia, x, ib, y), (factor, offset) in transformed.items():
+        _el(root, "dc:Transform", **{"from": f"{ia}.{x}", "to": f"{ib}.{y}"}, factor=_number(factor),
+            offset=_number(offset))
+    for key, value in scenario.metrics.items():
+        if isinstance(value, str):
+            _el(root, "dc:Metric", name=key, signal=value)
+        else:
+            metric = _el(root, "dc:Metric", name=key)
+            for signal in value:
+                _el(metric, "dc:Signal", name=signal)
+
+
+def _component_annotation(parent, spec) -> None:
+    """``dc:Component``: which of our FMUs the instance is, its contract, port maps, step_size_parameter,
+    interface and parameters as the scenario gives them (contract names, SI, the scenario's types)."""
+    root = _el(parent, "dc:Component", builtIn=spec.model or None, contract=spec.contract or None,
+               stepSizeParameter=spec.step_size_parameter or None, interface=spec.interface or None)
+    for variable, port in spec.ports.items():
+        element = _el(root, "dc:Port", variable=variable, scale=None if port.scale is None else _number(port.scale))
+        for i, name in enumerate(port.names):
+            _el(element, "dc:Element", name=name, offset=None if port.offset is None else _number(port.offset[i]))
+    for key, value in spec.parameters.items():
+        kind, text = _text(value)
+        _el(root, "dc:Parameter", name=key, type=kind, value=text)
 
 
 def _ssv(name: str, values: dict) -> ET.Element:
