@@ -60,7 +60,7 @@ def _planner_settings(scenario):
     from components.planner import PlannerSettings
 
     spec = next((s for s in scenario.fmus if s.name == "planner"), None)
-    if spec is None or spec.fmu != "DeltaPlanner":
+    if spec is None or spec.model != "DeltaPlanner":     # ours by name, or an archive's copy of ours
         return None
     try:
         return PlannerSettings.from_parameters(spec.parameters)
@@ -68,10 +68,32 @@ def _planner_settings(scenario):
         return None
 
 
+# --- issue 17 hook: systems from other tools (SSP archives, OSP system structures) --------------------------
+# To be merged with helper-18's scenario_kind(path) router: the readers are orchestrator.ssp_in.read_ssp and
+# orchestrator.osp.read_osp, each returning a Scenario; only this function chooses between them.
+
+def load_system(path=None, stop_time=None):
+    """The scenario at ``path``: a TOML scenario file (default: the paper's star), an SSP archive (``.ssp``),
+    or an OSP system structure (``OspSystemStructure.xml``, or a folder holding one). ``stop_time`` (s), if
+    given, replaces the file's stop time (an OSP structure without ``<EndTime>`` needs it)."""
+    if path is not None:
+        from .osp import is_osp_structure
+
+        if str(path).lower().endswith(".ssp"):
+            from .ssp_in import read_ssp
+            return read_ssp(path, stop_time)
+        if is_osp_structure(path):
+            from .osp import read_osp
+            return read_osp(path, stop_time)
+    scenario = load_scenario(path)
+    return scenario if stop_time is None else scenario.with_times(stop_time=stop_time)
+# --- end of the issue 17 hook ---------------------------------------------------------------------------------
+
+
 def _prepare(args, mode=None):
     if args.scenario and str(args.scenario).lower().endswith(".fmu"):
         return _lone_fmu(args)
-    scenario = load_scenario(args.scenario)
+    scenario = load_system(args.scenario, getattr(args, "stop_time", None))
     if getattr(args, "plant", None):
         from fmus import BUILT_IN
 
@@ -87,8 +109,6 @@ def _prepare(args, mode=None):
         scenario = scenario.with_fmu("plant", scenario.fmu("plant").fmu, args.plant_interface)
     if mode:
         scenario = scenario.with_parameters("planner", mode=mode)
-    if getattr(args, "stop_time", None) is not None:
-        scenario = scenario.with_times(stop_time=args.stop_time)
     return scenario
 
 
@@ -302,7 +322,7 @@ def cmd_analyze(args):
 
     from .plots import bode_plot
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_system(args.scenario)
     c = scenario.fmu("controller").parameters
     h_pid, h_plant = _own_steps(scenario, ("controller", "plant"), args.fmu_dir)
     try:
@@ -347,13 +367,17 @@ def cmd_analyze(args):
                      "delayed_gain_margin": lp.delayed_gain_margin,
                      "delayed_phase_margin_deg": lp.delayed_phase_margin_deg})
     verdict = lambda r: "stable" if r < 1.0 else "UNSTABLE: the run will diverge"  # noqa: E731
-    print(f"coupled 3x3 sampled loop: largest |closed-loop pole| {radius:.5f} ({verdict(radius)}); with one sample "
-          f"of delay {radius_delayed:.5f} ({verdict(radius_delayed)})")
+    jacobi = scenario.scheme == "jacobi"
+    applies = radius_delayed if jacobi else radius
+    print(f"coupled 3x3 sampled loop: largest |closed-loop pole| {radius:.5f}; with one sample of delay "
+          f"{radius_delayed:.5f}; this scenario's scheme ({scenario.scheme}) runs the loop "
+          f"{'with' if jacobi else 'without'} the delay: {applies:.5f} ({verdict(applies)})")
     print(f"plan: {report.plan_duration_s:.4g} s, {report.samples_per_segment} samples per segment, path within "
           f"{report.path_deviation_m * 1e3:.3f} mm of the segments, time scale {report.time_scale:.4g}; "
           f"peaks per joint, sampled every {peaks.sample_time * 1e3:g} ms (time, segment):\n{peaks.summary()}")
     doc = {"pid_step_s": h_pid, "plant_step_s": h_plant, "joints": rows, "coupled_pole_radius": radius,
-           "coupled_pole_radius_delayed": radius_delayed,
+           "coupled_pole_radius_delayed": radius_delayed, "scheme": scenario.scheme,
+           "coupled_pole_radius_of_scheme": applies,
            "plan": {"duration_s": report.plan_duration_s, "samples_per_segment": report.samples_per_segment,
                     "path_deviation_m": report.path_deviation_m, "time_scale": report.time_scale,
                     "peaks": {q: [{"value": p.value, "time_s": p.time, "segment": p.segment} for p in peaks.of(q)]
