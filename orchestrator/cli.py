@@ -72,19 +72,28 @@ def _planner_settings(scenario):
 # To be merged with helper-18's scenario_kind(path) router: the readers are orchestrator.ssp_in.read_ssp and
 # orchestrator.osp.read_osp, each returning a Scenario; only this function chooses between them.
 
-def load_system(path=None, stop_time=None):
-    """The scenario at ``path``: a TOML scenario file (default: the paper's star), an SSP archive (``.ssp``),
-    or an OSP system structure (``OspSystemStructure.xml``, or a folder holding one). ``stop_time`` (s), if
-    given, replaces the file's stop time (an OSP structure without ``<EndTime>`` needs it)."""
-    if path is not None:
-        from .osp import is_osp_structure
+def system_kind(path) -> str:
+    """How :func:`load_system` reads ``path``: "ssp" (an SSP archive, ``.ssp``), "osp" (an OSP system
+    structure: ``...OspSystemStructure.xml``, or a folder holding ``OspSystemStructure.xml``) or "toml"."""
+    from .osp import is_osp_structure
 
-        if str(path).lower().endswith(".ssp"):
-            from .ssp_in import read_ssp
-            return read_ssp(path, stop_time)
-        if is_osp_structure(path):
-            from .osp import read_osp
-            return read_osp(path, stop_time)
+    if path is None:
+        return "toml"
+    if str(path).lower().endswith(".ssp"):
+        return "ssp"
+    return "osp" if is_osp_structure(path) else "toml"
+
+
+def load_system(path=None, stop_time=None):
+    """The scenario at ``path`` (:func:`system_kind`; default: the paper's star). ``stop_time`` (s), if given,
+    replaces the file's stop time (an OSP structure without ``<EndTime>`` needs it)."""
+    kind = system_kind(path)
+    if kind == "ssp":
+        from .ssp_in import read_ssp
+        return read_ssp(path, stop_time)
+    if kind == "osp":
+        from .osp import read_osp
+        return read_osp(path, stop_time)
     scenario = load_scenario(path)
     return scenario if stop_time is None else scenario.with_times(stop_time=stop_time)
 # --- end of the issue 17 hook ---------------------------------------------------------------------------------

@@ -619,13 +619,14 @@ class Prepared:
 def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     """Build our FMUs, check the spec against the scenario and the FMUs, and make every run's scenario
     (each one parsed as a scenario, so a bad one stops the sweep before any run)."""
-    from .cli import _fmu_paths
+    from .cli import _fmu_paths, load_system, system_kind
+    from .documents import scenario_document
 
-    scenario = load_scenario(spec.scenario)
+    scenario = load_system(spec.scenario)      # a TOML file, an SSP archive or an OSP system structure
     built = _fmu_paths(fmu_dir, scenario)
     where = {s.name: Path(built[s.fmu]) if s.fmu in built else Path(s.fmu) for s in scenario.fmus}
     base, kinds = check(spec, scenario, where)
-    local = _document(spec.scenario)
+    local = _document(spec.scenario) if system_kind(spec.scenario) == "toml" else scenario_document(scenario)
     files, shipped_name = {}, {}
     for spec_ in scenario.fmus:
         if spec_.fmu in BUILT_IN:

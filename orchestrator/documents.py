@@ -1,0 +1,60 @@
+"""A scenario as the TOML document :func:`orchestrator.scenario.parse_scenario` reads back (:func:`scenario_document`).
+
+What a sweep runs when its ``scenario =`` is an SSP archive or an OSP system structure: every
+run's scenario is a TOML document (orchestrator.sweep). FMU files are absolute paths (an
+archive's are its cached copies, with ``built_in`` naming which of our FMUs each one is), vectors
+stay as their element names (``"Kp[1]" = 75.0``), each connection's transformation is its
+``factor`` and ``offset``.
+"""
+from __future__ import annotations
+
+import copy
+
+from .scenario import Scenario
+
+
+def scenario_document(scenario: Scenario) -> dict:
+    """``scenario`` as TOML data: parse_scenario(scenario_document(s)) runs as ``s`` does."""
+    master = {"start_time": scenario.start_time, "stop_time": scenario.stop_time, "step_size": scenario.step_size,
+              "scheme": scenario.scheme}
+    if scenario.loop_tolerance is not None:
+        master["loop_tolerance"] = scenario.loop_tolerance
+    if scenario.loop_iterations is not None:
+        master["loop_iterations"] = scenario.loop_iterations
+    fmus = {}
+    for spec in scenario.fmus:
+        table = {"fmu": spec.fmu}
+        for key in ("built_in", "contract", "step_size_parameter", "interface"):
+            if getattr(spec, key):
+                table[key] = getattr(spec, key)
+        for key in ("step_size", "tolerance"):
+            if getattr(spec, key) is not None:
+                table[key] = getattr(spec, key)
+        if spec.parameters:
+            table["parameters"] = dict(spec.parameters)
+        if spec.ports:
+            table["ports"] = {}
+            for name, port in spec.ports.items():
+                entry = {"names": list(port.names)}
+                if port.scale is not None:
+                    entry["scale"] = port.scale
+                if port.offset is not None:
+                    entry["offset"] = list(port.offset)
+                table["ports"][name] = entry
+        fmus[spec.name] = table
+    doc = {"master": master, "fmus": fmus}
+    connections = []
+    for a, b in scenario.connections:
+        item = {"from": a, "to": b}
+        if (a, b) in scenario.transforms:
+            item["factor"], item["offset"] = scenario.transforms[a, b]
+        connections.append(item)
+    if connections:
+        doc["connections"] = connections
+    if scenario.initial:
+        doc["initial"] = [{"from": a, "to": b} for a, b in scenario.initial]
+    if scenario.inputs:
+        doc["inputs"] = [{"file": i.file, "fmu": i.fmu} for i in scenario.inputs]
+    if scenario.metrics:
+        doc["metrics"] = copy.deepcopy(scenario.metrics)
+    return doc
