@@ -14,9 +14,10 @@ What the archive says becomes the scenario:
   binding ``prefix``), in document order, a later value replacing an earlier one; through an
   ``ssm:ParameterMapping`` (renaming, ``LinearTransformation`` on Reals, Boolean and Integer
   mappings) and with the unit conversion from the parameter's unit to the variable's;
-* **steps**: each component's from our annotation, else OSP's ``StepSizeHint``; the base step
-  from our annotation, else OSP's ``FixedStepAlgorithm baseStepSize``, else the smallest
-  component step; the start and stop time from the ``ssd:DefaultExperiment`` (a given stop
+* **steps**: each component's from OSP's ``StepSizeHint`` (which our export writes too); the base
+  step from our annotation, else OSP's ``FixedStepAlgorithm baseStepSize``, else the smallest
+  component step (else the smallest stepSize the FMUs' DefaultExperiments give: SSP 1.0 has no
+  step of its own); the start and stop time from the ``ssd:DefaultExperiment`` (a given stop
   time replaces its ``stopTime``).
 
 An archive that ``delta-cosim export-ssp`` wrote carries annotations of our own
@@ -760,8 +761,12 @@ def _times(root, components, ours, stop_time, file: str) -> tuple:
         step = _number(algorithm.get("baseStepSize"), f"{_where(file, algorithm)} baseStepSize", positive=True)
     if step is None:
         own = [c.step for c in components if c.step is not None]
+        if not own:     # SSP 1.0 has no step of its own: last, what the FMUs' DefaultExperiments suggest
+            own = [float(c.md.defaultExperiment.stepSize) for c in components
+                   if c.md.defaultExperiment is not None and c.md.defaultExperiment.stepSize is not None]
         if not own:
-            raise ScenarioError(f"{file}: no step size: neither OSP's FixedStepAlgorithm baseStepSize nor any "
-                                f"component's StepSizeHint gives one")
+            raise ScenarioError(f"{file}: no step size: neither our annotation, nor OSP's FixedStepAlgorithm "
+                                f"baseStepSize, nor a component's StepSizeHint, nor an FMU's DefaultExperiment "
+                                f"gives one")
         step = min(own)
     return start, stop, step
