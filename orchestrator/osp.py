@@ -4,7 +4,7 @@ The file is read as libcosim's ``from_osp_config_file`` reads it (namespace :dat
 libcosim's ``osp_config_parser.cpp``):
 
 * ``<Simulators>``: each ``<Simulator name source stepSize>`` is an FMU instance; ``source`` is a
-  path (or a ``file:`` URI) relative to the file's folder; ``stepSize`` its own step (without
+  path relative to the file's folder, or a ``file:///`` URI; ``stepSize`` its own step (without
   it: the base step, or the step a fixed-step FMU declares); ``<InitialValues>`` set its
   variables (``<Real|Integer|Boolean|String value>``) before it leaves initialisation;
 * ``<Connections>``: a ``<VariableConnection>`` joins two variables, output to input whichever
@@ -131,13 +131,16 @@ def _number(text, where: str, positive: bool = False) -> float:
 
 
 def _source(el, file: Path, where) -> Path:
-    """The FMU file a simulator's ``source`` names: a path or a file: URI, relative to the structure's folder."""
+    """The FMU file a simulator's ``source`` names: a URI reference resolved against the structure's folder, as
+    libcosim resolves it: a relative path, or a ``file://`` URI with an empty or ``localhost`` authority."""
     source = el.get("source") or ""
     parsed = urlparse(source)
-    if parsed.scheme and len(parsed.scheme) > 1 and parsed.scheme != "file":
-        raise ScenarioError(f"{where(el)} source = {source!r}: only local FMU files are run (not {parsed.scheme}://)")
-    text = unquote(parsed.path) if parsed.scheme == "file" else source
-    path = Path(text)
+    if parsed.scheme and parsed.scheme != "file":
+        raise ScenarioError(f"{where(el)} source = {source!r}: only local FMU files are run (not {parsed.scheme}:)")
+    if parsed.scheme == "file" and (not source.startswith("file://") or parsed.netloc not in ("", "localhost")):
+        raise ScenarioError(f"{where(el)} source = {source!r}: a file URI needs an empty or localhost authority "
+                            f"(file:///path), as libcosim requires; or give a path relative to {file.name}")
+    path = Path(unquote(parsed.path))
     if not path.is_absolute():
         path = file.parent / path
     if not path.is_file():

@@ -1,0 +1,142 @@
+"""OSP system structures in (``delta-cosim run DIR``): the star with our three FMUs, initial values and a
+LinearTransformation runs here under the Jacobi scheme as libcosim runs the same file, and what cannot be
+run is refused, named. Real FMUs; libcosim and our runs each in a process of their own."""
+import csv
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from components.planner import PlannerSettings
+from orchestrator.cli import main
+from orchestrator.osp import read_osp
+
+ROOT = Path(__file__).resolve().parents[2]
+LIBCOSIM = ROOT / "tests" / "fmus" / "libcosim_osp.py"
+H, STOP = 5e-4, 2.0
+THETA0 = [float(v) for v in PlannerSettings().plan()(0.0).theta]
+V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
+
+
+def _structure(folder: Path, fmu_paths, algorithm="fixedStep", functions=None, connections="", top="") -> Path:
+    """The star as an OspSystemStructure.xml beside copies of our FMUs: the plant's start pose and the PID's
+    sample time as initial values, the first joint's feedforward through a LinearTransformation (half of it,
+    plus 0.01 N*m), one connection written input first."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for model in ("DeltaPlanner", "DeltaController", "DeltaPlant"):
+        shutil.copy(fmu_paths[model], folder / f"{model}.fmu")
+
+    def var(simulator, name):
+        return f'<Variable simulator="{simulator}" name="{name}"/>'
+    links = []
+    for i in (1, 2, 3):
+        links.append(f"<VariableConnection>{var('planner', f'theta_ref[{i}]')}"
+                     f"{var('controller', f'theta_ref[{i}]')}</VariableConnection>")
+        links.append(f"<VariableConnection>{var('controller', f'theta[{i}]')}"     # input first
+                     f"{var('plant', f'theta[{i}]')}</VariableConnection>")
+        links.append(f"<VariableConnection>{var('controller', f'tau[{i}]')}{var('plant', f'tau[{i}]')}"
+                     f"</VariableConnection>")
+        if i > 1:
+            links.append(f"<VariableConnection>{var('planner', f'tau_ff[{i}]')}"
+                         f"{var('controller', f'tau_ff[{i}]')}</VariableConnection>")
+    links.append(f'<SignalConnection><Signal function="ff1" name="in"/>{var("planner", "tau_ff[1]")}'
+                 f'</SignalConnection>')
+    links.append(f'<SignalConnection>{var("controller", "tau_ff[1]")}<Signal function="ff1" name="out"/>'
+                 f'</SignalConnection>')
+    theta0 = "".join(f'<InitialValue variable="theta0[{i}]"><Real value="{v!r}"/></InitialValue>'
+                     for i, v in enumerate(THETA0, start=1))
+    functions = '<LinearTransformation name="ff1" factor="0.5" offset="0.01"/>' if functions is None else functions
+    text = f"""<?xml version="1.0" encoding="utf-8"?>
+<OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">
+  <StartTime>0.0</StartTime>
+  <EndTime>{STOP}</EndTime>
+  <BaseStepSize>{H}</BaseStepSize>
+  <Algorithm>{algorithm}</Algorithm>
+  <Simulators>
+    <Simulator name="planner" source="DeltaPlanner.fmu" stepSize="{H}"/>
+    <Simulator name="controller" source="DeltaController.fmu">
+      <InitialValues><InitialValue variable="sample_time"><Real value="{H}"/></InitialValue></InitialValues>
+    </Simulator>
+    <Simulator name="plant" source="{(folder / 'DeltaPlant.fmu').resolve().as_uri()}">
+      <InitialValues>{theta0}</InitialValues></Simulator>
+  </Simulators>
+  <Functions>{functions}</Functions>
+  <Connections>{"".join(links)}{connections}</Connections>
+  {top}
+</OspSystemStructure>
+"""
+    (folder / "OspSystemStructure.xml").write_text(text)
+    return folder
+
+
+def test_the_star_as_an_osp_structure_runs_here_as_in_libcosim(fmu_paths, tmp_path):
+    pytest.importorskip("libcosimpy")
+    folder = _structure(tmp_path / "star", fmu_paths)
+    steps = round(STOP / H)
+    names = V3("plant.theta") + ["controller.tau[1]"]
+    theirs = subprocess.Popen([sys.executable, str(LIBCOSIM), str(folder), str(steps), *names],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    scenario = read_osp(folder / "OspSystemStructure.xml")
+    assert scenario.scheme == "jacobi" and scenario.stop_time == STOP and scenario.step_size == H
+    assert scenario.transforms == {("planner.tau_ff[1]", "controller.tau_ff[1]"): (0.5, 0.01)}
+    assert ("plant.theta[1]", "controller.theta[1]") in scenario.connections
+    ours = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(folder), "--out", str(tmp_path / "o")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert ours.returncode == 0, ours.stderr[-3000:]
+    out, err = theirs.communicate(timeout=900)
+    assert theirs.returncode == 0, err[-3000:]
+    lc = np.array(json.loads([s for s in out.splitlines() if s.startswith("RESULT ")][-1][7:])["series"])
+    with open(tmp_path / "o" / "results.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    column = {name: i for i, name in enumerate(rows[0])}
+    here = np.array([[float(r[column[n]]) for n in V3("plant.theta")] for r in rows[1:]])
+    assert len(here) == steps + 1 and len(lc) == steps
+    # row k + 1 here (t_(k+1)) is libcosim's row k (after step k + 1): the same plant angles
+    difference = np.max(np.abs(here[1:] - lc[:, :3]))
+    assert difference <= 1e-9, difference
+    assert np.max(np.abs(here[-1] - here[0])) > 0.1          # the robot moved
+    # a transformation of factor 1 and offset 0 is a plain connection
+    plain = read_osp(_structure(tmp_path / "plain", fmu_paths, functions='<LinearTransformation name="ff1"/>'))
+    assert plain.transforms == {}
+
+
+@pytest.mark.parametrize("edit, named", [
+    ({"algorithm": "ecco"}, r"line \d+: <Algorithm> ecco: the ecco algorithm"),
+    ({"algorithm": "variableStep"}, r"<Algorithm> 'variableStep': an algorithm delta-cosim does not know"),
+    ({"top": "<EccoConfiguration/>"}, r"<EccoConfiguration>: the ecco algorithm's configuration"),
+    ({"connections": '<VariableGroupConnection><VariableGroup simulator="plant" name="angles"/>'
+                     '<VariableGroup simulator="controller" name="angles"/></VariableGroupConnection>'},
+     r"<VariableGroupConnection>: it connects variable groups, which need the FMUs' OspModelDescription"),
+    ({"connections": '<SignalGroupConnection><SignalGroup function="s" name="in"/>'
+                     '<VariableGroup simulator="plant" name="angles"/></SignalGroupConnection>'},
+     r"<SignalGroupConnection>: it connects variable groups"),
+    ({"functions": '<LinearTransformation name="ff1" factor="0.5" offset="0.01"/><Sum name="s" inputCount="2"/>'},
+     r"<Sum> name = 's': a Sum function, which delta-cosim does not compute"),
+    ({"connections": '<SignalConnection><Signal function="nowhere" name="in"/>'
+                     '<Variable simulator="plant" name="x"/></SignalConnection>'},
+     r"<SignalConnection>: signal nowhere:in is no end .* of a LinearTransformation"),
+    ({"top": "<Scenario/>"}, r"<Scenario>: an element delta-cosim does not know"),
+    ({"connections": '<VariableConnection><Variable simulator="plant" name="theta[1]"/>'
+                     '<Variable simulator="controller" name="tau[1]"/></VariableConnection>'},
+     r"<VariableConnection> joins plant.theta\[1\] \(output\) and controller.tau\[1\] \(output\)"),
+])
+def test_what_the_master_cannot_run_is_refused_by_name(fmu_paths, tmp_path, capsys, edit, named):
+    folder = _structure(tmp_path / "refused", fmu_paths, **edit)
+    assert main(["run", str(folder / "OspSystemStructure.xml"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert str(folder / "OspSystemStructure.xml") in err and re.search(named, err), err
+    assert not (tmp_path / "out" / "results.csv").exists()
+
+
+def test_without_an_end_time_the_stop_time_is_asked_for(fmu_paths, tmp_path, capsys):
+    folder = _structure(tmp_path / "open", fmu_paths)
+    xml = folder / "OspSystemStructure.xml"
+    xml.write_text(xml.read_text().replace(f"<EndTime>{STOP}</EndTime>", ""))
+    assert main(["run", str(folder), "--out", str(tmp_path / "out")]) == 2
+    assert "no <EndTime>: give the stop time with --stop-time" in capsys.readouterr().err
+    assert read_osp(folder, stop_time=0.01).stop_time == 0.01
