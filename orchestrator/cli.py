@@ -426,7 +426,11 @@ system's parameter set (printed with the actual values):
   simulate_ssp("FILE.ssp", stop_time=10.0, step_size=0.0005,
                parameter_set=read_ssv("FILE.ssp", resource="resources/parameters.ssv"))
 It applies no transformation and runs every FMU at one step: the command says when the archive
-needs either. Model Exchange and FMI 3.0 FMUs are refused (libcosim runs FMI 2.0 co-simulation)."""
+needs either. Model Exchange and FMI 3.0 FMUs are refused (libcosim runs FMI 2.0 co-simulation).
+
+What SSP cannot say ([metrics], [[initial]], the scheme, each component's contract, port map,
+step_size_parameter and which of our FMUs it is) goes into an annotation of type org.delta-cosim,
+which other tools ignore: "delta-cosim run FILE.ssp" runs the archive as the scenario it came from."""
 
 
 def cmd_sweep(args):
@@ -464,7 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     for name, func, help_ in (("run", cmd_run, "co-simulate one scenario (default: the paper's star)"),
                               ("compare", cmd_compare, "run the Cartesian-only and the combined method")):
         p = sub.add_parser(name, help=help_)
-        p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)" +
+        p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star), an SSP archive "
+                                                   "(.ssp) or an OSP system structure (OspSystemStructure.xml or "
+                                                   "its folder)" +
                        ("; or an FMU file, run alone on its DefaultExperiment" if name == "run" else ""))
         if name == "run":
             p.add_argument("--mode", choices=("cartesian", "combined"), help="planner mode (overrides the scenario)")
@@ -496,13 +502,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
         p.set_defaults(func=func)
     a = sub.add_parser("analyze", help="python-control analysis of the scenario's PID at its start pose")
-    a.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+    a.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star), SSP archive or "
+                                               "OSP system structure")
     a.add_argument("--out", default="out/analyze", help="output folder (default out/analyze)")
     a.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
     a.set_defaults(func=cmd_analyze)
     x = sub.add_parser("export-ssp", help="write the scenario as an SSP 1.0 archive for libcosim and fmpy",
                        description=_SSP_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    x.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+    x.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star), SSP archive or "
+                                               "OSP system structure")
     x.add_argument("--out", metavar="FILE.ssp", help="the archive to write (default out/<scenario>.ssp)")
     x.add_argument("--stop-time", type=float, help="simulated time in s (overrides the scenario)")
     x.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")

@@ -105,7 +105,9 @@ class Scenario:
     def with_fmu(self, instance: str, fmu: str, interface: str = None) -> "Scenario":
         """A copy with the FMU file (and interface) of one instance replaced (e.g. ``--plant``)."""
         spec = self.fmu(instance)
-        return self._with_spec(replace(spec, fmu=fmu, interface=spec.interface if interface is None else interface))
+        same = fmu == spec.fmu       # another file is no longer the copy of ours it was
+        return self._with_spec(replace(spec, fmu=fmu, interface=spec.interface if interface is None else interface,
+                                       built_in=spec.built_in if same else ""))
 
     def _with_spec(self, new: FmuSpec) -> "Scenario":
         return replace(self, fmus=tuple(new if s.name == new.name else s for s in self.fmus))
