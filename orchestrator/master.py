@@ -20,7 +20,9 @@ outputs of the last communication point instead: at t_k every output is read, th
 input is set from that row, then every FMU steps; no loop is detected or iterated. Before the
 first step the values propagate along the connections as libcosim's initialisation does:
 N - 1 rounds of "set every input, read every output" for N FMUs (a controller with direct
-feedthrough thus starts on its first inputs, as in libcosim). A connection may carry a linear
+feedthrough thus starts on its first inputs, as in libcosim). Multi-rate as above: an FMU is read
+and fed at the start of its own steps (libcosim transfers a value only at common multiples of the
+two FMUs' steps; the values are the same whenever one step divides the other). A connection may carry a linear
 transformation (``[[connections]] factor``, ``offset``): the input gets factor * source + offset.
 
 An FMU that asks to end the simulation (:class:`~orchestrator.errors.FmuTerminated`) ends

@@ -62,7 +62,7 @@ from pathlib import Path
 
 from .contracts import CONTRACTS, SI_ALIASES, SI_UNITS
 from .errors import ScenarioError
-from .ports import PortSpec, parse_port, ports_for, unit_of
+from .ports import parse_port, ports_for, unit_of
 from .scenario import BUILTIN_FMUS, SCHEMES, FmuSpec, Scenario, check_times
 from .ssp import DC, OSP, OURS
 
@@ -317,7 +317,7 @@ def _annotated(el) -> dict:
 
 
 def _written(value, port):
-    """What export-ssp writes for a scenario value through ``port`` (orchestrator.ssp._values), or None."""
+    """What export-ssp writes for a scenario value through ``port`` (as orchestrator.ssp._values does)."""
     if isinstance(value, (bool, str)):
         return value
     if port is None or (port.scale == 1.0 and port.offset == 0.0 and port.contract == port.name):
@@ -393,7 +393,7 @@ def read_ssp(path, stop_time=None) -> Scenario:
             raise ScenarioError(f"{file}: two components have the same name")
         _parameters(archive, ssd, system, by_name, units, file, etree)
     ours = root.find("ssd:Annotations/ssc:Annotation[@type='org.delta-cosim']/dc:Scenario", NS)
-    specs = [_spec(c, ours, units, file) for c in components]
+    specs = [_spec(c, file) for c in components]
     connections, transforms = _connections(system, by_name, units, ours, file)
     start, stop, step = _times(root, components, ours, stop_time, file)
     check_times(start, stop, step, source)
@@ -413,7 +413,7 @@ def read_ssp(path, stop_time=None) -> Scenario:
                 if end.split(".", 1)[0] not in by_name:
                     raise ScenarioError(f"{_where(file, ours)}: the initial link {a} -> {b} names no component "
                                         f"{end.split('.', 1)[0]!r}")
-        specs = [_without_derived(s, initial) for s in specs]
+    specs = [_without_derived(s, initial) for s in specs]
     return Scenario(tuple(specs), tuple(connections), initial, start, stop, step, metrics, source, tolerance,
                     iterations, (), scheme, transforms)
 
@@ -568,7 +568,7 @@ def _parameters(archive, ssd, system, by_name: dict, units: _Units, file: str, e
                     value = _apply_mapping(entry, value, p.type, what)
                 if p.type == "Real" and var.type in ("Real", "Float64", "Float32") and \
                         not (entry is not None and entry["suppress"]):
-                    factor, offset = units.conversion(p.unit or "", unit_of(var) if p.unit else "", what)
+                    factor, offset = units.conversion(p.unit or "", _unit(target, variable) if p.unit else "", what)
                     if (factor, offset) != (1.0, 0.0):
                         value = factor * value + offset
                 target.parameters[variable] = value
@@ -611,7 +611,7 @@ def _apply_mapping(entry: dict, value, kind: str, what: str):
     raise ScenarioError(f"{entry['where']}: <{name}> in {what} is a transformation the master cannot apply")
 
 
-def _spec(comp: _Component, ours_system, units: _Units, file: str) -> FmuSpec:
+def _spec(comp: _Component, file: str) -> FmuSpec:
     """The FmuSpec of a component: from its bindings, or, with our annotation, as the scenario gave it."""
     ours = comp.ours
     if ours is None:
