@@ -292,3 +292,18 @@ def test_a_signal_dictionary_and_a_linear_map_of_a_string_are_refused(fmu_paths,
         _real("sample_time", 5e-4), '<ssv:Parameter name="sample_time"><ssv:String value="fast"/></ssv:Parameter>')
     assert main(["run", str(_archive(tmp_path / "m.ssp", fmu_paths, ssd)), "--out", str(tmp_path / "o")]) == 2
     assert "<ssm:MappingEntry>: a LinearTransformation of the String parameter" in capsys.readouterr().err
+
+
+def test_a_sweep_runs_an_archive_with_its_planner_identity(fmu_dir, tmp_path):
+    pytest.importorskip("distributed")
+    archive = tmp_path / "star.ssp"
+    _cli("export-ssp", "--out", archive, "--stop-time", 0.2, "--fmu-dir", fmu_dir)
+    (tmp_path / "spec.toml").write_text('scenario = "star.ssp"\n[grid]\n"planner.speed" = [0.06, 0.08]\n')
+    _cli("sweep", tmp_path / "spec.toml", "--out", tmp_path / "sweep", "--workers", 1, "--fmu-dir", fmu_dir)
+    with open(tmp_path / "sweep" / "sweep.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["status"] for r in rows] == ["ok", "ok"] and {r["mode"] for r in rows} == {"combined"}
+    assert float(rows[0]["peak_path_deviation_m"]) > 0
+    assert rows[0]["peak_tracking_error_rad[1]"] != rows[1]["peak_tracking_error_rad[1]"]
+    _cli("run", archive, "--out", tmp_path / "direct", "--fmu-dir", fmu_dir)      # speed 0.08, as the archive
+    assert float(rows[1]["peak_tracking_error_rad[1]"]) == _metrics(tmp_path / "direct")["peak_tracking_error_rad"][0]
