@@ -60,7 +60,7 @@ def _planner_settings(scenario):
     from components.planner import PlannerSettings
 
     spec = next((s for s in scenario.fmus if s.name == "planner"), None)
-    if spec is None or spec.fmu != "DeltaPlanner":
+    if spec is None or spec.model != "DeltaPlanner":     # ours by name, or an archive's copy of ours
         return None
     try:
         return PlannerSettings.from_parameters(spec.parameters)
@@ -68,10 +68,41 @@ def _planner_settings(scenario):
         return None
 
 
+# --- issue 17 hook: systems from other tools (SSP archives, OSP system structures) --------------------------
+# To be merged with helper-18's scenario_kind(path) router: the readers are orchestrator.ssp_in.read_ssp and
+# orchestrator.osp.read_osp, each returning a Scenario; only this function chooses between them.
+
+def system_kind(path) -> str:
+    """How :func:`load_system` reads ``path``: "ssp" (an SSP archive, ``.ssp``), "osp" (an OSP system
+    structure: ``...OspSystemStructure.xml``, or a folder holding ``OspSystemStructure.xml``) or "toml"."""
+    from .osp import is_osp_structure
+
+    if path is None:
+        return "toml"
+    if str(path).lower().endswith(".ssp"):
+        return "ssp"
+    return "osp" if is_osp_structure(path) else "toml"
+
+
+def load_system(path=None, stop_time=None):
+    """The scenario at ``path`` (:func:`system_kind`; default: the paper's star). ``stop_time`` (s), if given,
+    replaces the file's stop time (an OSP structure without ``<EndTime>`` needs it)."""
+    kind = system_kind(path)
+    if kind == "ssp":
+        from .ssp_in import read_ssp
+        return read_ssp(path, stop_time)
+    if kind == "osp":
+        from .osp import read_osp
+        return read_osp(path, stop_time)
+    scenario = load_scenario(path)
+    return scenario if stop_time is None else scenario.with_times(stop_time=stop_time)
+# --- end of the issue 17 hook ---------------------------------------------------------------------------------
+
+
 def _prepare(args, mode=None):
     if args.scenario and str(args.scenario).lower().endswith(".fmu"):
         return _lone_fmu(args)
-    scenario = load_scenario(args.scenario)
+    scenario = load_system(args.scenario, getattr(args, "stop_time", None))
     if getattr(args, "plant", None):
         from fmus import BUILT_IN
 
@@ -87,8 +118,6 @@ def _prepare(args, mode=None):
         scenario = scenario.with_fmu("plant", scenario.fmu("plant").fmu, args.plant_interface)
     if mode:
         scenario = scenario.with_parameters("planner", mode=mode)
-    if getattr(args, "stop_time", None) is not None:
-        scenario = scenario.with_times(stop_time=args.stop_time)
     return scenario
 
 
@@ -302,7 +331,7 @@ def cmd_analyze(args):
 
     from .plots import bode_plot
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_system(args.scenario)
     c = scenario.fmu("controller").parameters
     h_pid, h_plant = _own_steps(scenario, ("controller", "plant"), args.fmu_dir)
     try:
@@ -347,13 +376,17 @@ def cmd_analyze(args):
                      "delayed_gain_margin": lp.delayed_gain_margin,
                      "delayed_phase_margin_deg": lp.delayed_phase_margin_deg})
     verdict = lambda r: "stable" if r < 1.0 else "UNSTABLE: the run will diverge"  # noqa: E731
-    print(f"coupled 3x3 sampled loop: largest |closed-loop pole| {radius:.5f} ({verdict(radius)}); with one sample "
-          f"of delay {radius_delayed:.5f} ({verdict(radius_delayed)})")
+    jacobi = scenario.scheme == "jacobi"
+    applies = radius_delayed if jacobi else radius
+    print(f"coupled 3x3 sampled loop: largest |closed-loop pole| {radius:.5f}; with one sample of delay "
+          f"{radius_delayed:.5f}; this scenario's scheme ({scenario.scheme}) runs the loop "
+          f"{'with' if jacobi else 'without'} the delay: {applies:.5f} ({verdict(applies)})")
     print(f"plan: {report.plan_duration_s:.4g} s, {report.samples_per_segment} samples per segment, path within "
           f"{report.path_deviation_m * 1e3:.3f} mm of the segments, time scale {report.time_scale:.4g}; "
           f"peaks per joint, sampled every {peaks.sample_time * 1e3:g} ms (time, segment):\n{peaks.summary()}")
     doc = {"pid_step_s": h_pid, "plant_step_s": h_plant, "joints": rows, "coupled_pole_radius": radius,
-           "coupled_pole_radius_delayed": radius_delayed,
+           "coupled_pole_radius_delayed": radius_delayed, "scheme": scenario.scheme,
+           "coupled_pole_radius_of_scheme": applies,
            "plan": {"duration_s": report.plan_duration_s, "samples_per_segment": report.samples_per_segment,
                     "path_deviation_m": report.path_deviation_m, "time_scale": report.time_scale,
                     "peaks": {q: [{"value": p.value, "time_s": p.time, "segment": p.segment} for p in peaks.of(q)]
@@ -393,7 +426,11 @@ system's parameter set (printed with the actual values):
   simulate_ssp("FILE.ssp", stop_time=10.0, step_size=0.0005,
                parameter_set=read_ssv("FILE.ssp", resource="resources/parameters.ssv"))
 It applies no transformation and runs every FMU at one step: the command says when the archive
-needs either. Model Exchange and FMI 3.0 FMUs are refused (libcosim runs FMI 2.0 co-simulation)."""
+needs either. Model Exchange and FMI 3.0 FMUs are refused (libcosim runs FMI 2.0 co-simulation).
+
+What SSP cannot say ([metrics], [[initial]], the scheme, each component's contract, port map,
+step_size_parameter and which of our FMUs it is) goes into an annotation of type org.delta-cosim,
+which other tools ignore: "delta-cosim run FILE.ssp" runs the archive as the scenario it came from."""
 
 
 def cmd_sweep(args):
@@ -431,7 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     for name, func, help_ in (("run", cmd_run, "co-simulate one scenario (default: the paper's star)"),
                               ("compare", cmd_compare, "run the Cartesian-only and the combined method")):
         p = sub.add_parser(name, help=help_)
-        p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)" +
+        p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star), an SSP archive "
+                                                   "(.ssp) or an OSP system structure (OspSystemStructure.xml or "
+                                                   "its folder)" +
                        ("; or an FMU file, run alone on its DefaultExperiment" if name == "run" else ""))
         if name == "run":
             p.add_argument("--mode", choices=("cartesian", "combined"), help="planner mode (overrides the scenario)")
@@ -463,13 +502,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
         p.set_defaults(func=func)
     a = sub.add_parser("analyze", help="python-control analysis of the scenario's PID at its start pose")
-    a.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+    a.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star), SSP archive or "
+                                               "OSP system structure")
     a.add_argument("--out", default="out/analyze", help="output folder (default out/analyze)")
     a.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
     a.set_defaults(func=cmd_analyze)
     x = sub.add_parser("export-ssp", help="write the scenario as an SSP 1.0 archive for libcosim and fmpy",
                        description=_SSP_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    x.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star)")
+    x.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's star), SSP archive or "
+                                               "OSP system structure")
     x.add_argument("--out", metavar="FILE.ssp", help="the archive to write (default out/<scenario>.ssp)")
     x.add_argument("--stop-time", type=float, help="simulated time in s (overrides the scenario)")
     x.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
