@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .errors import CosimError, FmuFileError, ScenarioError
 from .process import leave, write_file
-from .scenario import load_scenario
+from .scenario import DEFAULT_SCENARIO, load_scenario
 
 # numpy, fmpy and the master are imported by the commands that need them, not here: an
 # interrupt while they load is then an interrupt of the command (exit status 130)
@@ -64,7 +64,7 @@ def _planner_settings(scenario):
         return None
     try:
         return PlannerSettings.from_parameters(spec.parameters)
-    except (ParameterError, TypeError, ValueError):
+    except (ParameterError, TypeError, ValueError, ArithmeticError):
         return None
 
 
@@ -450,12 +450,78 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _source(args) -> str:
+    """The file the command reads (its scenario, or the sweep spec), as its messages name it."""
+    if getattr(args, "spec", None):
+        return str(Path(args.spec))
+    if "scenario" in vars(args):
+        return str(Path(args.scenario)) if args.scenario else str(DEFAULT_SCENARIO)
+    return ""
+
+
+_FILE_SUFFIXES = (".toml", ".fmu", ".ssp", ".xml", ".csv", ".png", ".json")
+
+
+def _leads_with_a_file(text: str) -> bool:
+    """Whether a message starts by naming a file ("<path>: ...") or an argument ("--plant ...")."""
+    head = text.split(": ", 1)[0]
+    return text.startswith("--") or Path(head).suffix.lower() in _FILE_SUFFIXES or head.endswith(" not found")
+
+
+def refusal(exc: Exception, source: str = "") -> str:
+    """The line (and an FMU's log under it) that refuses bad input: the message, led by the file the command
+    reads when the message names no file or argument of its own."""
+    text = " ".join(str(exc).split()) if isinstance(exc, OSError) else str(exc)
+    if isinstance(exc, OSError) and exc.filename is not None:
+        text = f"{exc.filename}: {exc.strerror or text}"
+    names_one = isinstance(exc, (FmuFileError, OSError)) or _leads_with_a_file(text) or source in text
+    return text if names_one or not source else f"{source}: {text}"
+
+
+def _crash_folder(args):
+    """Where crash.txt goes: the command's output folder (export-ssp writes a file: none)."""
+    return None if args.command == "export-ssp" or not getattr(args, "out", None) else Path(args.out)
+
+
+def report_crash(exc: BaseException, folder=None, command: str = "") -> int:
+    """An unexpected error (a bug, not bad input): its traceback into ``folder``/crash.txt (else a new folder in the
+    temporary directory), one line on stderr saying where; exit status 1."""
+    import tempfile
+    import traceback
+
+    text = (f"delta-cosim {command} stopped on an unexpected error: this is a bug in delta-cosim, not in its "
+            f"input. Please report it, with this file and the command that gave it.\n\n"
+            + "".join(traceback.format_exception(exc)))
+    where = None
+    for make in ((lambda: Path(folder)) if folder is not None else None,
+                 lambda: Path(tempfile.mkdtemp(prefix="delta-cosim-crash-"))):
+        if make is None:
+            continue
+        try:
+            target = make()
+            target.mkdir(parents=True, exist_ok=True)
+            write_file(target / "crash.txt", text)
+            where = target / "crash.txt"
+            break
+        except OSError:
+            continue
+    said = " ".join(str(exc).split())[:300] or "(no message)"
+    kept = f"the traceback is in {where}" if where else "the traceback could not be written"
+    print(f"delta-cosim: unexpected error (a bug: please report it): {type(exc).__name__}: {said}; {kept}",
+          file=sys.stderr)
+    return 1
+
+
 def main(argv=None) -> int:
+    """The command line: 0 ok; 2 bad input (one line naming the file, the key or member and the reason; an FMU's
+    log may follow); 1 an FMU or the master failed (error.txt), or an unexpected error (crash.txt); 130 Ctrl-C."""
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except (ScenarioError, FmuFileError, FileNotFoundError) as exc:
-        print(f"delta-cosim: error: {exc}", file=sys.stderr)
+    except (ScenarioError, FmuFileError, OSError) as exc:
+        if isinstance(exc, OSError) and exc.filename is None:    # not a file the user named: unexpected
+            return report_crash(exc, _crash_folder(args), args.command)
+        print(f"delta-cosim: error: {refusal(exc, _source(args))}", file=sys.stderr)
         return 2
     except CosimError as exc:
         if exc.interrupted:
@@ -466,6 +532,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("delta-cosim: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        return report_crash(exc, _crash_folder(args), args.command)
     return 0
 
 

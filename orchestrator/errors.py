@@ -15,6 +15,11 @@ class InitialisationError(ScenarioError):
     """An FMU refused its parameters or failed to initialise: the run did not start (exit status 2)."""
 
 
+class ValueTypeError(ScenarioError, TypeError):
+    """A value does not fit the FMU variable it is set to (a boolean for a Real, inf or 2**40 for an Integer,
+    a number for a String); the message names the FMU, its file, the variable and the value (exit status 2)."""
+
+
 class FmuFileError(ValueError):
     """An FMU file cannot be used; the message is one line naming the file and the reason (exit status 2)."""
 

@@ -12,6 +12,10 @@ whether its library may be unloaded) comes from a :class:`~orchestrator.policy.L
 """
 from __future__ import annotations
 
+import io
+import re
+import stat
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -20,7 +24,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
-from .errors import FmuFileError  # noqa: F401  (raised here; importable from here)
+from .errors import FmuFileError, ValueTypeError  # noqa: F401  (raised here; importable from here)
 from .policy import policy_for
 from .process import needs_hard_exit, remove_folder, temporary_folder
 
@@ -58,12 +62,14 @@ def read_fmu_file(path, interface: str = ""):
     path = Path(path)
     if not path.is_file():
         raise FmuFileError(path, "no such file")
+    if path.stat().st_size == 0:
+        raise FmuFileError(path, "not an FMU: the file is empty")
     if not zipfile.is_zipfile(path):
         raise FmuFileError(path, "not an FMU: the file is not a zip archive")
-    with zipfile.ZipFile(path) as z:
-        names = set(z.namelist())
+    names = _safe_members(path)
     if "modelDescription.xml" not in names:
         raise FmuFileError(path, "not an FMU: the archive has no modelDescription.xml")
+    _check_fmi_version(path)
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:   # lxml, fmpy's own checks: the message says what is wrong
@@ -84,17 +90,97 @@ def read_fmu_file(path, interface: str = ""):
     return md, names
 
 
+def _said(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+_DRIVE = re.compile(r"^[A-Za-z]:")
+
+
+def unsafe_member(info: zipfile.ZipInfo) -> str:
+    """Why the archive member ``info`` must not be extracted ("" when it may): an absolute path, a ``..``
+    part, a drive letter, a backslash (a Windows separator: ``..\\`` climbs out there), a symlink (zip-slip)."""
+    name = info.filename
+    if name.startswith(("/", "\\")):
+        return "an absolute path"
+    if _DRIVE.match(name):
+        return "a drive letter"
+    if ":" in name:
+        return "a ':' in its path (a drive or device name on Windows; fmpy extracts no such member)"
+    if "\\" in name:
+        return "a backslash in its path"
+    if ".." in name.split("/"):
+        return "a '..' in its path"
+    if "\0" in name:
+        return "a NUL character in its name"
+    if stat.S_ISLNK(info.external_attr >> 16):
+        return "a symbolic link"
+    return ""
+
+
+def _safe_members(path: Path) -> set:
+    """The archive's member names, checked before anything is extracted: FmuFileError naming the first member
+    that could land outside the extraction folder, or the damage that stops the archive being read."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+    except Exception as exc:       # BadZipFile, a truncated or garbled central directory (OSError, EOFError...)
+        raise FmuFileError(path, f"not an FMU: the zip archive is damaged: {_said(exc)}") from None
+    for info in infos:
+        why = unsafe_member(info)
+        if why:
+            raise FmuFileError(path, f"unsafe archive member {info.filename!r}: {why}; nothing was extracted")
+    return {info.filename for info in infos}
+
+
+FMI_VERSIONS = ("2.0", "3.0")
+"""The fmiVersion values whose FMUs the master runs (FMI 3.0 also as 3.0.x)."""
+
+
+def _check_fmi_version(path: Path) -> None:
+    """FmuFileError unless modelDescription.xml starts as XML with an fmiModelDescription of an FMI version
+    we read, naming what it is instead; the rest is fmpy's to check."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = z.read("modelDescription.xml")
+    except Exception as exc:       # a CRC error, an unknown compression, a truncated member
+        raise FmuFileError(path, f"modelDescription.xml cannot be read from the archive: {_said(exc)}") from None
+    try:
+        root = next(ET.iterparse(io.BytesIO(data), events=("start",)))[1]
+    except (ET.ParseError, StopIteration) as exc:
+        raise FmuFileError(path, f"invalid modelDescription.xml: not XML ({_said(exc)})") from None
+    if root.tag != "fmiModelDescription":
+        raise FmuFileError(path, f"invalid modelDescription.xml: its root element is <{root.tag}>, not "
+                                 f"<fmiModelDescription>")
+    version = root.get("fmiVersion")
+    if version not in FMI_VERSIONS and not re.fullmatch(r"3\.0\.\d+", version or ""):
+        said = "no fmiVersion" if version is None else f"fmiVersion = {version!r}"
+        raise FmuFileError(path, f"modelDescription.xml declares {said}; delta-cosim reads FMI "
+                                 f"{' and '.join(FMI_VERSIONS)} FMUs")
+
+
+def _extract(path: Path) -> str:
+    """Extract the FMU into a new temporary folder; a member that cannot be extracted (a CRC error, a full
+    disk) is FmuFileError naming it, and the folder is removed."""
+    folder = temporary_folder(f"{path.stem}_")
+    try:
+        return extract(str(path), unzipdir=folder)
+    except Exception as exc:
+        remove_folder(folder)
+        raise FmuFileError(path, f"the archive cannot be extracted: {_said(exc)}") from None
+
+
 _SHARED = {}
 
 
 def _extraction(path: Path, policy) -> tuple:
     """(folder, owned): a shared extraction per file and content, or a new one owned by the caller."""
     if not policy.share_extraction:
-        return extract(str(path), unzipdir=temporary_folder(f"{path.stem}_")), True
+        return _extract(path), True
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     if key not in _SHARED:
-        _SHARED[key] = extract(str(path), unzipdir=temporary_folder(f"{path.stem}_"))
+        _SHARED[key] = _extract(path)
     return _SHARED[key], False
 
 
@@ -124,6 +210,40 @@ def open_fmu(path, instance_name: str, interface: str = "", logging_on: bool = T
         from .fmu_me import ModelExchangeFmu
         return ModelExchangeFmu(path, instance_name, logging_on, (md, members))
     return Fmu(path, instance_name, logging_on, (md, members))
+
+
+_RANGES = {"Integer": 32, "Int8": 8, "Int16": 16, "Int32": 32, "Int64": 64, "UInt8": 8, "UInt16": 16,
+           "UInt32": 32, "UInt64": 64}
+_ARTICLES = {"Integer": "an", "Int8": "an", "Int16": "an", "Int32": "an", "Int64": "an"}
+
+
+def fitted(kind: str, value, what: str):
+    """``value`` as an FMI variable of type ``kind`` takes it (FMI 2.0 Real, Integer, Boolean, String; FMI 3.0
+    Float64, Int32, UInt32, ...), or ValueTypeError "<what> is a <kind>, got <value>": a boolean or a string
+    for a number, a number that is not whole or out of range (inf, 2**40) for an integer, a string for a
+    Boolean, anything but a string for a String. A Real may be NaN or infinite: the FMU says whether it takes it."""
+    def refuse(why: str = ""):
+        raise ValueTypeError(f"{what} is {_ARTICLES.get(kind, 'a')} {kind}, got {value!r}{why}")
+    if kind == "String":
+        return value if isinstance(value, str) else refuse()
+    if kind == "Boolean":
+        return bool(value) if isinstance(value, (bool, int, float)) else refuse()
+    if isinstance(value, (bool, str)):
+        refuse()
+    if kind in _RANGES:
+        try:
+            whole = int(value)
+        except (TypeError, ValueError, OverflowError):
+            return refuse()
+        if whole != value:
+            refuse()
+        bits = _RANGES[kind]
+        low, high = (0, 2 ** bits - 1) if kind.startswith("U") else (-2 ** (bits - 1), 2 ** (bits - 1) - 1)
+        return whole if low <= whole <= high else refuse(f" (out of its range {low} .. {high})")
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        return refuse()
 
 
 class Fmu:
@@ -251,14 +371,8 @@ class Fmu:
         var = self.variable(name)
         setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger,
                   "Boolean": self._slave.setBoolean, "String": self._slave.setString}[var.type]
-        if var.type == "Integer" and (isinstance(value, bool) or int(value) != value):
-            raise TypeError(f"FMU '{self.name}': {name} is an Integer, got {value!r}")
-        if var.type == "String" and not isinstance(value, str):
-            raise TypeError(f"FMU '{self.name}': {name} is a String, got {value!r}")
-        if var.type == "Real" and (isinstance(value, (bool, str))):
-            raise TypeError(f"FMU '{self.name}': {name} is a Real, got {value!r}")
-        cast = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[var.type]
-        self._call(f"fmi2Set{var.type}({name})", setter, [var.valueReference], [cast(value)])
+        value = fitted(var.type, value, f"FMU '{self.name}' ({self.path.name}): {name}")
+        self._call(f"fmi2Set{var.type}({name})", setter, [var.valueReference], [value])
 
     def get(self, name: str):
         var = self.variable(name)

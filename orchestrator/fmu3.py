@@ -14,7 +14,8 @@ from ctypes import byref
 
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 
-from .fmu import _LABELS, Fmu, FmuError, FmuFileError
+from .errors import ValueTypeError
+from .fmu import _LABELS, Fmu, FmuError, FmuFileError, fitted
 
 _SET = {"Float64": "setFloat64", "Float32": "setFloat32", "Int32": "setInt32", "Int64": "setInt64",
         "UInt32": "setUInt32", "Boolean": "setBoolean", "String": "setString"}
@@ -59,9 +60,9 @@ class Fmu3(Fmu):
     def set(self, name: str, value):
         var = self.variable(name)
         if var.type not in _SET:
-            raise TypeError(f"FMU '{self.name}': {name} is an FMI 3.0 {var.type}, which the master does not set")
-        if var.type == "String" and not isinstance(value, str) or var.type != "String" and isinstance(value, str):
-            raise TypeError(f"FMU '{self.name}': {name} is a {var.type}, got {value!r}")
+            raise ValueTypeError(f"FMU '{self.name}' ({self.path.name}): {name} is an FMI 3.0 {var.type}, which "
+                                 f"the master does not set")
+        value = fitted(var.type, value, f"FMU '{self.name}' ({self.path.name}): {name}")
         self._call(f"fmi3Set{var.type}({name})", getattr(self._slave, _SET[var.type]), [var.valueReference],
                    [_CAST[var.type](value)])
 

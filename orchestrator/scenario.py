@@ -19,6 +19,7 @@ from fmus import BUILT_IN as BUILTIN_FMUS
 from .contracts import CONTRACTS
 from .errors import ScenarioError
 from .ports import parse_ports
+from .reading import check_numbers, parse_float, refuse_unread, scenario_kind, shown, toml_text
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
 
@@ -167,7 +168,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
             path = Path(fmu)
             if base_dir is not None and not path.is_absolute():
                 path = base_dir / path
-            if not path.is_file():
+            if not _is_fmu_file(path, f"{source}: [fmus.{name}].fmu = {shown(fmu)}"):
                 raise ScenarioError(f"{source}: [fmus.{name}].fmu = {fmu!r}: no such FMU file ({path}); "
                                     f"built-in names are {list(BUILTIN_FMUS)}")
             fmu = str(path)
@@ -180,7 +181,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
                 raise ScenarioError(f"{source}: [fmus.{name}.parameters].{key} = {value!r} must be a number, "
                                     f"string or boolean")
         contract = table.get("contract", "")
-        if contract and contract not in CONTRACTS:
+        if not isinstance(contract, str) or contract and contract not in CONTRACTS:
             raise ScenarioError(f"{source}: [fmus.{name}].contract = {contract!r}; known: {sorted(CONTRACTS)}")
         ssp = table.get("step_size_parameter", "")
         if not isinstance(ssp, str):
@@ -213,19 +214,32 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source)
 
 
+def _is_fmu_file(path: Path, key: str) -> bool:
+    """Whether ``path`` is a file; a path the file system refuses (too long) is a ScenarioError naming ``key``
+    (the file, the key and its value)."""
+    try:
+        return path.is_file()
+    except OSError as exc:
+        raise ScenarioError(f"{key}: {exc.strerror or exc}: not a path this file system can open") from None
+
+
 def read_toml(path, what: str) -> dict:
     """A TOML file as data. Raises ScenarioError "<what> not found: <path>" when there is no such file, and
     "<path>: not valid TOML: ..." when it does not parse."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{what} not found: {path}")
+    text = toml_text(path, what)     # not found, a folder, binary, not UTF-8: ScenarioError naming it
     try:
-        return tomllib.loads(path.read_text())
+        doc = tomllib.loads(text, parse_float=parse_float)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
+    check_numbers(doc, str(path))
+    return doc
 
 
 def load_scenario(path=None) -> Scenario:
     """Read a scenario TOML file (default: the paper's star)."""
     path = Path(path) if path is not None else DEFAULT_SCENARIO
+    refuse_unread(path, scenario_kind(path))     # .fmu, .ssp, OSP structures: not read (yet)
     return parse_scenario(read_toml(path, "scenario file"), str(path), path.parent)
