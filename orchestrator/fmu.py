@@ -214,7 +214,7 @@ def open_fmu(path, instance_name: str, interface: str = "", logging_on: bool = T
 
 _RANGES = {"Integer": 32, "Int8": 8, "Int16": 16, "Int32": 32, "Int64": 64, "UInt8": 8, "UInt16": 16,
            "UInt32": 32, "UInt64": 64}
-_ARTICLES = {"Integer": "an", "Int8": "an", "Int16": "an", "Int32": "an", "Int64": "an"}
+_ARTICLES = {"Integer": "an", "Int8": "an", "Int16": "an", "Int32": "an", "Int64": "an", "Enumeration": "an"}
 
 
 def fitted(kind: str, value, what: str):
@@ -370,7 +370,10 @@ class Fmu:
         """Set one variable by name, by its declared type."""
         var = self.variable(name)
         setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger,
-                  "Boolean": self._slave.setBoolean, "String": self._slave.setString}[var.type]
+                  "Boolean": self._slave.setBoolean, "String": self._slave.setString}.get(var.type)
+        if setter is None:
+            raise ValueTypeError(f"FMU '{self.name}' ({self.path.name}): {name} is an {var.type}, which the master "
+                                 f"does not set")
         value = fitted(var.type, value, f"FMU '{self.name}' ({self.path.name}): {name}")
         self._call(f"fmi2Set{var.type}({name})", setter, [var.valueReference], [value])
 

@@ -26,6 +26,10 @@ from .recording import signal_columns
 
 REQUIRED = ("reference", "measured", "torque")
 """The [metrics] keys every metrics run needs; the others are optional."""
+SIGNALS = ("reference", "measured", "torque", "reference_acceleration", "plan_duration", "time_scale")
+"""The [metrics] keys that name one signal ("instance.variable", a vector name for all its elements)."""
+XYZ = ("reference_position", "position")
+"""The [metrics] keys that name three scalar signals, x, y and z (m)."""
 
 PAPER_REDUCTION_PERCENT = {
     "peak_tracking_error_rad": [10.53, 41.18, 44.44],
@@ -77,6 +81,27 @@ class _PeakRate:
         return self.peak.value
 
 
+def _check_kinds(spec: dict, names, where: str) -> None:
+    """Each [metrics] value of the kind its key needs: one signal name (:data:`SIGNALS`), or three names of
+    recorded scalar signals (:data:`XYZ`); raises ScenarioError naming the key and the value."""
+    from .reading import shown
+
+    for key in SIGNALS:
+        if key in spec and not (isinstance(spec[key], str) and spec[key]):
+            raise ScenarioError(f"{where}: [metrics] {key} = {shown(spec[key])} must be a signal name "
+                                f"'instance.variable'")
+    for key in XYZ:
+        value = spec.get(key)
+        if value is None:
+            continue
+        if not (isinstance(value, list) and len(value) == 3 and all(isinstance(n, str) and n for n in value)):
+            raise ScenarioError(f"{where}: [metrics] {key} = {shown(value)} must be three signal names [x, y, z] (m)")
+        for name in value:
+            if name not in names and name in {n.split("[", 1)[0] for n in names}:
+                raise ScenarioError(f"{where}: [metrics] {key}: {name!r} is a vector; give one element per "
+                                    f"coordinate")
+
+
 class MetricsObserver:
     """The metrics of one run, updated from each chunk of rows (lists are per joint 1-3).
 
@@ -104,6 +129,7 @@ class MetricsObserver:
         missing = [key for key in REQUIRED if key not in spec]
         if missing:
             raise ScenarioError(f"{where}: [metrics] needs {', '.join(missing)} (the recorded signals it compares)")
+        _check_kinds(spec, names, where)
         width = {}
         for key in ("reference", "measured", "torque", "reference_acceleration", "reference_position", "position"):
             for name in ([spec[key]] if isinstance(spec.get(key), str) else spec.get(key) or []):

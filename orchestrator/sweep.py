@@ -44,7 +44,6 @@ import signal
 import subprocess
 import sys
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -297,9 +296,25 @@ def check(spec: SweepSpec, scenario, fmu_files: dict) -> tuple:
     return base, kinds
 
 
+def check_fmus(scenario, fmu_files: dict) -> None:
+    """Before any run, rather than the same refusal in every run: each FMU file (``fmu_files``: {instance: path})
+    is one this machine can use (:func:`orchestrator.fmu.read_fmu_file`: FmuFileError), and each parameter the
+    scenario sets by the FMU variable's own name fits that variable's type (a boolean for a Real, inf for an
+    Integer do not: ScenarioError naming the file, the key and the value). Names a port map translates are
+    left to the runs."""
+    from .fmu import fitted, read_fmu_file
+
+    for spec in scenario.fmus:
+        variables = {v.name: v for v in read_fmu_file(fmu_files[spec.name], spec.interface)[0].modelVariables}
+        for key, value in spec.parameters.items():
+            var = variables.get(key)
+            if var is not None and key.split("[", 1)[0] not in spec.ports:
+                fitted(var.type, value, f"{scenario.source}: [fmus.{spec.name}.parameters].{key}")
+
+
 def _document(scenario_path: Path) -> dict:
     """The scenario file as data (already checked by load_scenario), FMU paths made absolute."""
-    doc = tomllib.loads(Path(scenario_path).read_text())
+    doc = read_toml(scenario_path, "scenario file")
     for table in doc.get("fmus", {}).values():
         fmu = table.get("fmu")
         if fmu not in BUILT_IN and not Path(fmu).is_absolute():
@@ -621,6 +636,7 @@ def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     built = _fmu_paths(fmu_dir, scenario)
     where = {s.name: Path(built[s.fmu]) if s.fmu in built else Path(s.fmu) for s in scenario.fmus}
     base, kinds = check(spec, scenario, where)
+    check_fmus(scenario, where)
     local = _document(spec.scenario)
     files, shipped_name = {}, {}
     for spec_ in scenario.fmus:
