@@ -23,5 +23,7 @@ def whole_steps(span: float, step: float):
     if not (math.isfinite(span) and math.isfinite(step) and step > 0.0):
         return None
     count = span / step
+    if not math.isfinite(count):        # 1e308 s in steps of 1 ms: no whole number a run could take
+        return None
     k = round(count)
     return int(k) if abs(count - k) <= STEP_RTOL * max(1.0, abs(count)) else None

@@ -373,6 +373,23 @@ def run_all(cases, fmu_dir, work: Path, plant, workers: int = 2) -> list:
         return list(pool.map(lambda ic: run_case(ic[1], fmu_dir, work / f"{ic[0]:03d}", plant), enumerate(cases)))
 
 
+STAGES = (("not valid TOML", "TOML syntax"), ("not UTF-8 text", "encoding"), ("binary file", "encoding"),
+          ("FMU log:", "an FMU refused its parameters"), ("unsafe archive member", "archive member"),
+          ("not an FMU", "archive"), ("modelDescription", "archive"), ("no binary", "archive"),
+          ("cannot be extracted", "archive"), ("library failed", "archive"), ("fmi2Instantiate", "archive"),
+          ("is a Real, got", "value type"), ("is a String, got", "value type"), ("is an Integer, got", "value type"),
+          ("is a Boolean, got", "value type"), ("overflows", "number"), ("beyond 64 bits", "number"),
+          ("has no variable", "names and wiring"), ("not an output", "names and wiring"),
+          ("refers to", "names and wiring"), ("[metrics]", "names and wiring"), ("contract", "names and wiring"),
+          ("could not plan", "the planner's own check"), ("not read yet", "not read yet"))
+
+
+def stage(result: dict) -> str:
+    """Which check refused a case (exit 2): the TOML parser, the encoding, a scenario check, an FMU..."""
+    text = "\n".join(said(result["stderr"]))
+    return next((name for needle, name in STAGES if needle in text), "scenario checks")
+
+
 def counts(results) -> dict:
     """{"scenario"|"archive": Counter of exit statuses}."""
     out = {"scenario": collections.Counter(), "archive": collections.Counter()}
@@ -405,6 +422,8 @@ def main(argv=None) -> int:
         walls = sorted(r["wall_s"] for r in results if r["code"] == code)
         if walls:
             print(f"    exit {code}: {len(walls)} cases, {sum(walls):.0f} s in all, median {walls[len(walls) // 2]:.2f} s")
+    stages = collections.Counter(stage(r) for r in results if r["code"] == 2)
+    print("    refused by: " + ", ".join(f"{name} {n}" for name, n in stages.most_common()))
     broken = [r for r in results if r["violations"]]
     for r in broken:
         print(f"VIOLATION {r['kind']} ({r['what'][:120]}): {r['violations']}\n    {said(r['stderr'])[-3:]}")
