@@ -19,7 +19,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from fmpy import calloc, extract, free, platform, platform_tuple, read_model_description, sharedLibraryExtension
+from fmpy import calloc, free, platform, platform_tuple, read_model_description, sharedLibraryExtension
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
@@ -106,7 +106,7 @@ def unsafe_member(info: zipfile.ZipInfo) -> str:
     if _DRIVE.match(name):
         return "a drive letter"
     if ":" in name:
-        return "a ':' in its path (a drive or device name on Windows; fmpy extracts no such member)"
+        return "a ':' in its path (a drive or device name on Windows)"
     if "\\" in name:
         return "a backslash in its path"
     if ".." in name.split("/"):
@@ -160,14 +160,20 @@ def _check_fmi_version(path: Path) -> None:
 
 
 def _extract(path: Path) -> str:
-    """Extract the FMU into a new temporary folder; a member that cannot be extracted (a CRC error, a full
-    disk) is FmuFileError naming it, and the folder is removed."""
+    """Extract the FMU (its members checked by :func:`read_fmu_file`) into a new temporary folder, member by
+    member: one that cannot be extracted (a CRC error, garbled data, a full disk) is FmuFileError naming it,
+    and the folder is removed."""
     folder = temporary_folder(f"{path.stem}_")
+    member = None
     try:
-        return extract(str(path), unzipdir=folder)
+        with zipfile.ZipFile(path) as z:
+            for member in z.infolist():
+                z.extract(member, folder)
     except Exception as exc:
         remove_folder(folder)
-        raise FmuFileError(path, f"the archive cannot be extracted: {_said(exc)}") from None
+        what = f"archive member {member.filename!r}" if member is not None else "the archive"
+        raise FmuFileError(path, f"{what} cannot be extracted: {_said(exc)}") from None
+    return folder
 
 
 _SHARED = {}

@@ -197,7 +197,8 @@ def test_a_damaged_archive_is_refused_naming_what_is_missing(tmp_path, fmu_paths
 
 
 def test_an_archive_member_that_cannot_be_extracted_is_named(tmp_path, fmu_paths, fmu_dir, capfd):
-    """A CRC error in the binary shows only when it is extracted: refused naming the member, its folder removed."""
+    """Damaged data in the binary (a CRC or a zlib error) shows only when it is extracted: refused naming the
+    member, its folder removed."""
     src, so = fmu_paths["DeltaPlantNative"], "binaries/linux64/DeltaPlantNative.so"
     raw = bytearray(Path(src).read_bytes())
     with zipfile.ZipFile(src) as z:
@@ -212,8 +213,7 @@ def test_an_archive_member_that_cannot_be_extracted_is_named(tmp_path, fmu_paths
                           capture_output=True, text=True, cwd=tmp_path)
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr
-    assert lines[0].startswith(f"delta-cosim: error: {plant}: the archive cannot be extracted: ")
-    assert so in lines[0] and "CRC" in lines[0]
+    assert lines[0].startswith(f"delta-cosim: error: {plant}: archive member '{so}' cannot be extracted: ")
     assert list((tmp_path / "tmp").iterdir()) == []
 
 
