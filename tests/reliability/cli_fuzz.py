@@ -43,6 +43,7 @@ STRING = re.compile(r'"[^"\n]*"')
 KEY = re.compile(r"^(\s*)([A-Za-z_][A-Za-z0-9_]*)(\s*=)", re.M)
 REPLACEMENTS = ("nan", "inf", "-inf", "-1", "0", '"text"', "[1, 2]", "[]", "true", "false", "1e400", "-1e400",
                 "99999999999999999999", "{ a = 1 }", '""')
+CONTROLLER = 'step_size_parameter = "sample_time"'
 NOT_DIGITS = bytes(b for b in range(256) if not (48 <= b <= 57))   # a digit in a number makes a long run, not bad input
 
 
@@ -74,9 +75,10 @@ def _mutate_text(text: str, rng) -> tuple:
     numbers = [(n, m) for n, line in enumerate(lines) for m in NUMBER.finditer(line.split("#")[0])]
     strings = [(n, m) for n, line in enumerate(lines) for m in STRING.finditer(line.split("#")[0])]
     keys, tables = list(KEY.finditer(text)), list(re.finditer(r"^\[+([^\]\n]+)\]+", text, re.M))
+    gains = CONTROLLER in text and "[fmus.controller.parameters]" not in text
     ops = ["drop", "duplicate"] * bool(lines) + ["number"] * 3 * bool(numbers) + \
         ["empty string", "long string", "string to other"] * bool(strings) + ["rename key"] * bool(keys) + \
-        ["rename table"] * bool(tables)
+        ["rename table"] * bool(tables) + ["controller gain"] * 2 * gains
     if not ops:
         return "nothing to edit", "an empty file", text
     op = _pick(rng, ops)
@@ -103,6 +105,11 @@ def _mutate_text(text: str, rng) -> tuple:
         m = _pick(rng, keys)
         new = _pick(rng, [m.group(2) + "_x", m.group(2).upper(), m.group(2)[:-1], "fmu", "from", "mode"])
         return op, f"key {m.group(2)!r} -> {new!r}", text[:m.start(2)] + new + text[m.end(2):]
+    if op == "controller gain":      # a gain, sane or not: the loop may diverge (exit 1) or be refused
+        key = _pick(rng, ['"Kp[1]"', '"Kd[2]"', '"Ki[3]"', "Kp", '"Kp[4]"'])
+        value = _pick(rng, [f"{10 ** rng.uniform(0, 9):.4g}", f"{-10 ** rng.uniform(0, 3):.4g}", *REPLACEMENTS])
+        added = f'{CONTROLLER}\n[fmus.controller.parameters]\n{key} = {value}'
+        return op, f"controller parameter {key} = {value}", text.replace(CONTROLLER, added, 1)
     m = _pick(rng, tables)
     name = m.group(1)
     new = _pick(rng, [name + "x", name.split(".")[0], name.replace(".", ". "), name + ".extra", "fmus"])
@@ -147,6 +154,8 @@ def scenario_cases(seed: int, count: int = SCENARIOS) -> list:
         "1e400": star.replace("samples_per_segment = 10", "samples_per_segment = 1e400").encode(),
         "inf integer": star.replace("samples_per_segment = 10", "samples_per_segment = inf").encode(),
         "5,000-character fmu": star.replace('fmu = "DeltaPlant"', 'fmu = "' + "p" * 5000 + '.fmu"').encode(),
+        "a gain that drives the robot out of its workspace": star.replace(
+            CONTROLLER, f'{CONTROLLER}\n[fmus.controller.parameters]\n"Kp[1]" = 1e9').encode(),
     }
     for what, data in fixed.items():
         cases.append(Case("fixed scenario", what, {"scenario.toml": data}, ["{in}/scenario.toml"]))
@@ -382,12 +391,13 @@ STAGES = (("not valid TOML", "TOML syntax"), ("not UTF-8 text", "encoding"), ("b
           ("has no variable", "names and wiring"), ("not an output", "names and wiring"),
           ("refers to", "names and wiring"), ("[metrics]", "names and wiring"), ("contract", "names and wiring"),
           ("could not plan", "the planner's own check"), ("not read yet", "not read yet"))
+"""(text in a refusal, the check it names), first match wins; anything else: the scenario's keys and values."""
 
 
 def stage(result: dict) -> str:
     """Which check refused a case (exit 2): the TOML parser, the encoding, a scenario check, an FMU..."""
     text = "\n".join(said(result["stderr"]))
-    return next((name for needle, name in STAGES if needle in text), "scenario checks")
+    return next((name for needle, name in STAGES if needle in text), "the scenario's keys and values")
 
 
 def counts(results) -> dict:

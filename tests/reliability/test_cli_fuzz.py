@@ -10,7 +10,7 @@ from cli_fuzz import PLANTS, SEED, archive_cases, counts, run_all, said, scenari
 
 FUZZ_SEED = int(os.environ.get("DELTA_FUZZ_SEED", SEED))
 
-# what the fixed cases must be refused with (exit 2), or that they run (exit 0)
+# what the fixed cases must be refused with (exit 2), or their exit status: they run (0), the plant fails (1)
 EXPECTED = {
     "not UTF-8": "not UTF-8 text: byte 0xe9 at offset",
     "binary": "binary file: not a TOML scenario",
@@ -20,6 +20,7 @@ EXPECTED = {
     "1e400": "samples_per_segment = 1e400: the number overflows a 64-bit float",
     "inf integer": "samples_per_segment is an Integer, got inf",
     "5,000-character fmu": "File name too long",
+    "a gain that drives the robot out of its workspace": 1,
     ".ssp given as the scenario": "an SSP archive given as the scenario is not read yet",
     "empty file": "not an FMU: the file is empty",
     "not a zip": "not an FMU: the file is not a zip archive",
@@ -69,10 +70,10 @@ def test_the_fuzz_covers_enough_cases_of_each_kind(fuzzed):
     cases, results = fuzzed
     n = counts(results)
     assert sum(n["scenario"].values()) >= 100 and sum(n["archive"].values()) >= 10
-    assert n["scenario"][0] > 0 and n["scenario"][2] > 50      # both valid and refused mutants
+    assert n["scenario"][0] > 0 and n["scenario"][1] > 0 and n["scenario"][2] > 50   # run, failed, refused
     kinds = {k for r in results for k in r["kind"].split(" + ")}
     assert {"drop", "duplicate", "number", "truncated", "random bytes", "empty string", "long string",
-            "rename key"} <= kinds, kinds
+            "rename key", "controller gain"} <= kinds, kinds
 
 
 def test_each_fixed_case_is_refused_for_its_own_reason(fuzzed):
@@ -81,7 +82,7 @@ def test_each_fixed_case_is_refused_for_its_own_reason(fuzzed):
     assert set(fixed) == set(EXPECTED)
     for what, expected in EXPECTED.items():
         r = fixed[what]
-        if expected == 0:
-            assert r["code"] == 0, (what, said(r["stderr"])[-2:])
+        if expected in (0, 1):
+            assert r["code"] == expected, (what, said(r["stderr"])[-2:])
         else:
             assert r["code"] == 2 and expected in said(r["stderr"])[0], (what, said(r["stderr"])[:2])
