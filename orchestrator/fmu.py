@@ -24,9 +24,11 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
-from .errors import FmuFileError, ValueTypeError  # noqa: F401  (raised here; importable from here)
+from .errors import FmuFileError  # noqa: F401  (raised here; importable from here)
 from .policy import policy_for
 from .process import needs_hard_exit, remove_folder, temporary_folder
+
+from .errors import ValueTypeError  # noqa: E402  (what :func:`fitted` raises)
 
 _LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 _FATAL = 4

@@ -14,8 +14,7 @@ from ctypes import byref
 
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 
-from .errors import ValueTypeError
-from .fmu import _LABELS, Fmu, FmuError, FmuFileError, fitted
+from .fmu import _LABELS, Fmu, FmuError, FmuFileError
 
 _SET = {"Float64": "setFloat64", "Float32": "setFloat32", "Int32": "setInt32", "Int64": "setInt64",
         "UInt32": "setUInt32", "Boolean": "setBoolean", "String": "setString"}
@@ -58,6 +57,8 @@ class Fmu3(Fmu):
         self._slave.fmi3FreeInstance(self._slave.component)
 
     def set(self, name: str, value):
+        from .fmu import ValueTypeError, fitted
+
         var = self.variable(name)
         if var.type not in _SET:
             raise ValueTypeError(f"FMU '{self.name}' ({self.path.name}): {name} is an FMI 3.0 {var.type}, which "

@@ -81,27 +81,6 @@ class _PeakRate:
         return self.peak.value
 
 
-def _check_kinds(spec: dict, names, where: str) -> None:
-    """Each [metrics] value of the kind its key needs: one signal name (:data:`SIGNALS`), or three names of
-    recorded scalar signals (:data:`XYZ`); raises ScenarioError naming the key and the value."""
-    from .reading import shown
-
-    for key in SIGNALS:
-        if key in spec and not (isinstance(spec[key], str) and spec[key]):
-            raise ScenarioError(f"{where}: [metrics] {key} = {shown(spec[key])} must be a signal name "
-                                f"'instance.variable'")
-    for key in XYZ:
-        value = spec.get(key)
-        if value is None:
-            continue
-        if not (isinstance(value, list) and len(value) == 3 and all(isinstance(n, str) and n for n in value)):
-            raise ScenarioError(f"{where}: [metrics] {key} = {shown(value)} must be three signal names [x, y, z] (m)")
-        for name in value:
-            if name not in names and name in {n.split("[", 1)[0] for n in names}:
-                raise ScenarioError(f"{where}: [metrics] {key}: {name!r} is a vector; give one element per "
-                                    f"coordinate")
-
-
 class MetricsObserver:
     """The metrics of one run, updated from each chunk of rows (lists are per joint 1-3).
 
@@ -226,3 +205,24 @@ def reduction_percent(baseline: dict, improved: dict) -> dict:
         if isinstance(base, list) and key in improved:
             out[key] = [100.0 * (b - i) / b if b else 0.0 for b, i in zip(base, improved[key])]
     return out
+
+
+def _check_kinds(spec: dict, names, where: str) -> None:
+    """Each [metrics] value of the kind its key needs: one signal name (:data:`SIGNALS`), or three names of
+    recorded scalar signals (:data:`XYZ`); raises ScenarioError naming the key and the value."""
+    from .reading import shown
+
+    for key in SIGNALS:
+        if key in spec and not (isinstance(spec[key], str) and spec[key]):
+            raise ScenarioError(f"{where}: [metrics] {key} = {shown(spec[key])} must be a signal name "
+                                f"'instance.variable'")
+    for key in XYZ:
+        value = spec.get(key)
+        if value is None:
+            continue
+        if not (isinstance(value, list) and len(value) == 3 and all(isinstance(n, str) and n for n in value)):
+            raise ScenarioError(f"{where}: [metrics] {key} = {shown(value)} must be three signal names [x, y, z] (m)")
+        for name in value:
+            if name not in names and name in {n.split("[", 1)[0] for n in names}:
+                raise ScenarioError(f"{where}: [metrics] {key}: {name!r} is a vector; give one element per "
+                                    f"coordinate")

@@ -635,8 +635,8 @@ def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     scenario = load_scenario(spec.scenario)
     built = _fmu_paths(fmu_dir, scenario)
     where = {s.name: Path(built[s.fmu]) if s.fmu in built else Path(s.fmu) for s in scenario.fmus}
-    base, kinds = check(spec, scenario, where)
     check_fmus(scenario, where)
+    base, kinds = check(spec, scenario, where)
     local = _document(spec.scenario)
     files, shipped_name = {}, {}
     for spec_ in scenario.fmus:
