@@ -483,30 +483,32 @@ def _crash_folder(args):
     return None if args.command == "export-ssp" or not getattr(args, "out", None) else Path(args.out)
 
 
+def _write_crash(text: str, folder):
+    """crash.txt holding ``text`` in ``folder``, else in a new folder in the temporary directory; None if neither
+    can be written."""
+    import tempfile
+
+    for where in ([folder] if folder is not None else []) + [None]:
+        try:
+            where = Path(where) if where is not None else Path(tempfile.mkdtemp(prefix="delta-cosim-crash-"))
+            where.mkdir(parents=True, exist_ok=True)
+            write_file(where / "crash.txt", text)
+            return where / "crash.txt"
+        except OSError:
+            continue
+    return None
+
+
 def report_crash(exc: BaseException, folder=None, command: str = "") -> int:
     """An unexpected error (a bug, not bad input): its traceback into ``folder``/crash.txt (else a new folder in the
     temporary directory), one line on stderr saying where; exit status 1."""
-    import tempfile
     import traceback
 
-    text = (f"delta-cosim {command} stopped on an unexpected error: this is a bug in delta-cosim, not in its "
-            f"input. Please report it, with this file and the command that gave it.\n\n"
-            + "".join(traceback.format_exception(exc)))
-    where = None
-    for make in ((lambda: Path(folder)) if folder is not None else None,
-                 lambda: Path(tempfile.mkdtemp(prefix="delta-cosim-crash-"))):
-        if make is None:
-            continue
-        try:
-            target = make()
-            target.mkdir(parents=True, exist_ok=True)
-            write_file(target / "crash.txt", text)
-            where = target / "crash.txt"
-            break
-        except OSError:
-            continue
+    path = _write_crash(f"delta-cosim {command} stopped on an unexpected error: this is a bug in delta-cosim, not "
+                        f"in its input. Please report it, with this file and the command that gave it.\n\n"
+                        + "".join(traceback.format_exception(exc)), folder)
     said = " ".join(str(exc).split())[:300] or "(no message)"
-    kept = f"the traceback is in {where}" if where else "the traceback could not be written"
+    kept = f"the traceback is in {path}" if path else "the traceback could not be written"
     print(f"delta-cosim: unexpected error (a bug: please report it): {type(exc).__name__}: {said}; {kept}",
           file=sys.stderr)
     return 1

@@ -311,7 +311,8 @@ def run_case(case: Case, fmu_dir, work: Path, plant=None) -> dict:
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, cwd=cwd, env=env, stdin=subprocess.DEVNULL, capture_output=True, timeout=TIMEOUT)
-        code, stdout, stderr = proc.returncode, proc.stdout.decode(errors="replace"), proc.stderr.decode(errors="replace")
+        code, stdout, stderr = (proc.returncode, proc.stdout.decode(errors="replace"),
+                                proc.stderr.decode(errors="replace"))
     except subprocess.TimeoutExpired:
         code, stdout, stderr = None, "", ""
     result = {"kind": case.kind, "what": case.what, "code": code, "stdout": stdout, "stderr": stderr,
@@ -431,7 +432,8 @@ def main(argv=None) -> int:
     for code in (0, 1, 2):
         walls = sorted(r["wall_s"] for r in results if r["code"] == code)
         if walls:
-            print(f"    exit {code}: {len(walls)} cases, {sum(walls):.0f} s in all, median {walls[len(walls) // 2]:.2f} s")
+            print(f"    exit {code}: {len(walls)} cases, {sum(walls):.0f} s in all, "
+                  f"median {walls[len(walls) // 2]:.2f} s")
     stages = collections.Counter(stage(r) for r in results if r["code"] == 2)
     print("    refused by: " + ", ".join(f"{name} {n}" for name, n in stages.most_common()))
     broken = [r for r in results if r["violations"]]
