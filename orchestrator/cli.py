@@ -9,7 +9,8 @@ from pathlib import Path
 
 from .errors import CosimError, FmuFileError, ScenarioError
 from .process import leave, write_file
-from .scenario import load_scenario
+from .reading import scenario_kind
+from .scenario import DEFAULT_SCENARIO, load_scenario
 
 # numpy, fmpy and the master are imported by the commands that need them, not here: an
 # interrupt while they load is then an interrupt of the command (exit status 130)
@@ -64,45 +65,16 @@ def _planner_settings(scenario):
         return None
     try:
         return PlannerSettings.from_parameters(spec.parameters)
-    except (ParameterError, TypeError, ValueError):
+    except (ParameterError, TypeError, ValueError, ArithmeticError):
         return None
 
 
-# --- issue 17 hook: systems from other tools (SSP archives, OSP system structures) --------------------------
-# To be merged with helper-18's scenario_kind(path) router: the readers are orchestrator.ssp_in.read_ssp and
-# orchestrator.osp.read_osp, each returning a Scenario; only this function chooses between them.
-
-def system_kind(path) -> str:
-    """How :func:`load_system` reads ``path``: "ssp" (an SSP archive, ``.ssp``), "osp" (an OSP system
-    structure: ``...OspSystemStructure.xml``, or a folder holding ``OspSystemStructure.xml``) or "toml"."""
-    from .osp import is_osp_structure
-
-    if path is None:
-        return "toml"
-    if str(path).lower().endswith(".ssp"):
-        return "ssp"
-    return "osp" if is_osp_structure(path) else "toml"
-
-
-def load_system(path=None, stop_time=None):
-    """The scenario at ``path`` (:func:`system_kind`; default: the paper's star). ``stop_time`` (s), if given,
-    replaces the file's stop time (an OSP structure without ``<EndTime>`` needs it)."""
-    kind = system_kind(path)
-    if kind == "ssp":
-        from .ssp_in import read_ssp
-        return read_ssp(path, stop_time)
-    if kind == "osp":
-        from .osp import read_osp
-        return read_osp(path, stop_time)
-    scenario = load_scenario(path)
-    return scenario if stop_time is None else scenario.with_times(stop_time=stop_time)
-# --- end of the issue 17 hook ---------------------------------------------------------------------------------
 
 
 def _prepare(args, mode=None):
-    if args.scenario and str(args.scenario).lower().endswith(".fmu"):
+    if args.scenario and scenario_kind(args.scenario) == "fmu":
         return _lone_fmu(args)
-    scenario = load_system(args.scenario, getattr(args, "stop_time", None))
+    scenario = load_scenario(args.scenario, getattr(args, "stop_time", None))
     if getattr(args, "plant", None):
         from fmus import BUILT_IN
 
@@ -331,7 +303,7 @@ def cmd_analyze(args):
 
     from .plots import bode_plot
 
-    scenario = load_system(args.scenario)
+    scenario = load_scenario(args.scenario)
     c = scenario.fmu("controller").parameters
     h_pid, h_plant = _own_steps(scenario, ("controller", "plant"), args.fmu_dir)
     try:
@@ -526,12 +498,80 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _source(args) -> str:
+    """The file the command reads (its scenario, or the sweep spec), as its messages name it."""
+    if getattr(args, "spec", None):
+        return str(Path(args.spec))
+    if "scenario" in vars(args):
+        return str(Path(args.scenario)) if args.scenario else str(DEFAULT_SCENARIO)
+    return ""
+
+
+_FILE_SUFFIXES = (".toml", ".fmu", ".ssp", ".xml", ".csv", ".png", ".json")
+
+
+def _leads_with_a_file(text: str) -> bool:
+    """Whether a message starts by naming a file ("<path>: ...") or an argument ("--plant ...")."""
+    head = text.split(": ", 1)[0]
+    return text.startswith("--") or Path(head).suffix.lower() in _FILE_SUFFIXES or head.endswith(" not found")
+
+
+def refusal(exc: Exception, source: str = "") -> str:
+    """The line (and an FMU's log under it) that refuses bad input: the message, led by the file the command
+    reads when the message names no file or argument of its own."""
+    text = " ".join(str(exc).split()) if isinstance(exc, OSError) else str(exc)
+    if isinstance(exc, OSError) and exc.filename is not None:
+        text = f"{exc.filename}: {exc.strerror or text}"
+    names_one = isinstance(exc, (FmuFileError, OSError)) or _leads_with_a_file(text) or source in text
+    return text if names_one or not source else f"{source}: {text}"
+
+
+def _crash_folder(args):
+    """Where crash.txt goes: the command's output folder (export-ssp writes a file: none)."""
+    return None if args.command == "export-ssp" or not getattr(args, "out", None) else Path(args.out)
+
+
+def _write_crash(text: str, folder):
+    """crash.txt holding ``text`` in ``folder``, else in a new folder in the temporary directory; None if neither
+    can be written."""
+    import tempfile
+
+    for where in ([folder] if folder is not None else []) + [None]:
+        try:
+            where = Path(where) if where is not None else Path(tempfile.mkdtemp(prefix="delta-cosim-crash-"))
+            where.mkdir(parents=True, exist_ok=True)
+            write_file(where / "crash.txt", text)
+            return where / "crash.txt"
+        except OSError:
+            continue
+    return None
+
+
+def report_crash(exc: BaseException, folder=None, command: str = "") -> int:
+    """An unexpected error (a bug, not bad input): its traceback into ``folder``/crash.txt (else a new folder in the
+    temporary directory), one line on stderr saying where; exit status 1."""
+    import traceback
+
+    path = _write_crash(f"delta-cosim {command} stopped on an unexpected error: this is a bug in delta-cosim, not "
+                        f"in its input. Please report it, with this file and the command that gave it.\n\n"
+                        + "".join(traceback.format_exception(exc)), folder)
+    said = " ".join(str(exc).split())[:300] or "(no message)"
+    kept = f"the traceback is in {path}" if path else "the traceback could not be written"
+    print(f"delta-cosim: unexpected error (a bug: please report it): {type(exc).__name__}: {said}; {kept}",
+          file=sys.stderr)
+    return 1
+
+
 def main(argv=None) -> int:
+    """The command line: 0 ok; 2 bad input (one line naming the file, the key or member and the reason; an FMU's
+    log may follow); 1 an FMU or the master failed (error.txt), or an unexpected error (crash.txt); 130 Ctrl-C."""
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except (ScenarioError, FmuFileError, FileNotFoundError) as exc:
-        print(f"delta-cosim: error: {exc}", file=sys.stderr)
+    except (ScenarioError, FmuFileError, OSError) as exc:
+        if isinstance(exc, OSError) and exc.filename is None:    # not a file the user named: unexpected
+            return report_crash(exc, _crash_folder(args), args.command)
+        print(f"delta-cosim: error: {refusal(exc, _source(args))}", file=sys.stderr)
         return 2
     except CosimError as exc:
         if exc.interrupted:
@@ -542,6 +582,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("delta-cosim: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        return report_crash(exc, _crash_folder(args), args.command)
     return 0
 
 

@@ -42,13 +42,6 @@ _TYPES = ("Real", "Integer", "Boolean", "String")
 _GROUPS = "it connects variable groups, which need the FMUs' OspModelDescription.xml; delta-cosim does not read those"
 
 
-def is_osp_structure(path) -> bool:
-    """Whether ``path`` names an OSP system structure: a file ``...OspSystemStructure.xml``, or a folder
-    holding ``OspSystemStructure.xml``."""
-    p = Path(path)
-    return p.name.endswith(STRUCTURE) or (p.is_dir() and (p / STRUCTURE).is_file())
-
-
 def _tag(el) -> str:
     return el.tag.split("}", 1)[1] if el.tag.startswith(f"{{{OSP_NS}}}") else el.tag
 

@@ -15,6 +15,8 @@ import itertools
 import math
 import re
 
+from .errors import ValueTypeError
+
 FLOAT_TYPES = frozenset({"Real", "Float64", "Float32"})
 INTEGER_RANGES = {
     "Integer": (-2**31, 2**31 - 1), "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1),
@@ -91,19 +93,20 @@ def coerce(kind: str, value, where: str):
     Floats take numbers (not booleans); integers take integers, integral floats and decimal strings
     (for values beyond TOML's int64), within the type's range; Booleans take true/false, 0/1 and
     their strings; Strings take text; Binary takes bytes or a hex string. Raises TypeError naming
-    ``where``, the value and the type.
+    ``where``, the value and the type (:class:`~orchestrator.errors.ValueTypeError`, a TypeError and a
+    ScenarioError: exit status 2).
     """
     if kind in FLOAT_TYPES:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise TypeError(f"{where} is a {kind}, got {value!r}")
+            raise ValueTypeError(f"{where} is a {kind}, got {value!r}")
         return float(value)
     if kind in INTEGER_RANGES:
         number = _integer(value)
         if number is None:
-            raise TypeError(f"{where} is an {kind}, got {value!r}")
+            raise ValueTypeError(f"{where} is an {kind}, got {value!r}")
         low, high = INTEGER_RANGES[kind]
         if not low <= number <= high:
-            raise TypeError(f"{where} is an {kind} ({low} to {high}), got {value!r}")
+            raise ValueTypeError(f"{where} is an {kind} ({low} to {high}), got {value!r}")
         return number
     if kind == "Boolean":
         if isinstance(value, bool) or value in (0, 1):
@@ -111,10 +114,10 @@ def coerce(kind: str, value, where: str):
         text = str(value).strip().lower() if isinstance(value, str) else None
         if text in ("true", "1", "false", "0"):
             return int(text in ("true", "1"))
-        raise TypeError(f"{where} is a Boolean, got {value!r}")
+        raise ValueTypeError(f"{where} is a Boolean, got {value!r}")
     if kind == "String":
         if not isinstance(value, str):
-            raise TypeError(f"{where} is a String, got {value!r}")
+            raise ValueTypeError(f"{where} is a String, got {value!r}")
         return value
     if kind == "Binary":
         if isinstance(value, (bytes, bytearray)):
@@ -122,8 +125,8 @@ def coerce(kind: str, value, where: str):
         try:
             return bytes.fromhex(value[2:] if value[:2].lower() == "0x" else value)
         except (TypeError, ValueError, AttributeError):
-            raise TypeError(f"{where} is a Binary (a hex string), got {value!r}") from None
-    raise TypeError(f"{where} is an FMI {kind}, which the master does not set")
+            raise ValueTypeError(f"{where} is a Binary (a hex string), got {value!r}") from None
+    raise ValueTypeError(f"{where} is an FMI {kind}, which the master does not set")
 
 
 def _integer(value):
@@ -152,7 +155,7 @@ def from_text(kind: str, text: str, where: str):
         try:
             return float(text)
         except ValueError:
-            raise TypeError(f"{where} is a {kind}, got {text!r}") from None
+            raise ValueTypeError(f"{where} is a {kind}, got {text!r}") from None
     return coerce(kind, text, where)
 
 
