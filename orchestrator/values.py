@@ -106,7 +106,7 @@ def coerce(kind: str, value, where: str):
             raise ValueTypeError(f"{where} is an {kind}, got {value!r}")
         low, high = INTEGER_RANGES[kind]
         if not low <= number <= high:
-            raise ValueTypeError(f"{where} is an {kind} ({low} to {high}), got {value!r}")
+            raise ValueTypeError(f"{where} is an {kind}, got {value!r} (out of its range {low} .. {high})")
         return number
     if kind == "Boolean":
         if isinstance(value, bool) or value in (0, 1):

@@ -102,8 +102,8 @@ def test_an_fmu_path_of_5000_characters_is_named_by_its_key(tmp_path, fmu_dir, c
 def test_a_boolean_for_a_real_parameter_is_refused_naming_it(tmp_path, fmu_dir, capfd):
     path = _scenario(tmp_path, STAR.replace("acceleration = 1.0", "acceleration = true"))
     line = _refused(capfd, _run(path, tmp_path, fmu_dir))
-    assert line == (f"delta-cosim: error: {path}: FMU 'planner' (DeltaPlanner.fmu): acceleration is a Real, "
-                    f"got True")
+    assert line == (f"delta-cosim: error: {path}: [fmus.planner.parameters].acceleration: FMU 'planner': "
+                    f"acceleration is a Real, got True")
     assert not (tmp_path / "out" / "results.csv").exists()
 
 
@@ -114,7 +114,7 @@ def test_a_boolean_for_a_real_parameter_is_refused_naming_it(tmp_path, fmu_dir, 
      "[fmus.planner.parameters].acceleration = -1e400: the number overflows a 64-bit float"),
     (("step_size = 5e-4", "step_size = 5e-400000"), "[master].step_size = 0.0 must be a number > 0"),  # underflow
     (("samples_per_segment = 10", "samples_per_segment = inf"),
-     "FMU 'planner' (DeltaPlanner.fmu): samples_per_segment is an Integer, got inf"),
+     "[fmus.planner.parameters].samples_per_segment: FMU 'planner': samples_per_segment is an Integer, got inf"),
     (("samples_per_segment = 10", "samples_per_segment = 99999999999999999999"),
      "[fmus.planner.parameters].samples_per_segment = 99999999999999999999: an integer beyond 64 bits"),
     (("samples_per_segment = 10", "samples_per_segment = 4294967296"),
