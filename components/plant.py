@@ -11,6 +11,15 @@ transcription of :func:`components.dynamics.forward_dynamics` (which stays the
 reference; the tests compare the two to 1e-12). Small numpy arrays cost about
 1 us per operation, and a co-simulation step runs four evaluations 20,000 times
 a run: in plain floats one evaluation costs about 15 us instead of 140 us.
+
+:meth:`ScalarModel.rk4_step` and :meth:`ScalarModel.acceleration` run the right-hand side as
+two closures made once per model (:func:`_compile`): the pose of an angle triple (the arms'
+elbow centres, their sines and cosines, the platform position) and the acceleration at a pose.
+They are the floating-point operations of ``_centres``, ``_fk`` and ``_terms`` and of the
+mass-matrix solve, in the same order, spelled out with local names (no calls, tuples of tuples
+or attribute look-ups inside): RK4 costs about 3/4 of what the method-by-method version did, for
+the same floats. A caller that already knows the pose of the step's start (the plant FMU
+computes it for its position outputs) passes it, and the step computes one pose fewer.
 """
 from __future__ import annotations
 
@@ -41,6 +50,7 @@ class ScalarModel:
         self._meq = params.m_eq
         self._g = params.g
         self._k = params.arm_mass_moment * params.g
+        self._pose, self._accel = _compile(self)
 
     def _centres(self, th):
         d, la = self._d, self._la
@@ -53,8 +63,13 @@ class ScalarModel:
 
     def position(self, th):
         """Platform position (x, y, z) in m for theta (rad): lower three-sphere intersection."""
+        return self.pose(th)[-3:]
+
+    def pose(self, th) -> tuple:
+        """The pose of theta (rad) as :meth:`rk4_step` takes it, 18 floats: per arm the elbow centre (m),
+        the sine and the cosine of its angle, then the platform position (x, y, z) in m."""
         try:
-            return self._fk(self._centres(th))
+            return self._pose(float(th[0]), float(th[1]), float(th[2]))
         except ValueError:
             raise ValueError(f"joint angles theta = ({', '.join(f'{v:.6g}' for v in th)}) rad do not close "
                              f"the kinematic chains (no assembly)") from None
@@ -136,23 +151,12 @@ class ScalarModel:
     def acceleration(self, th, w, tau):
         """thetaddot (rad/s^2) for theta (rad), omega (rad/s), tau (N*m); 3-sequences of floats.
 
-        Solves M thetaddot = tau - G_arm - m_eq Jx^T (Jxdot omega - g_vec) (paper-notes.md).
+        Solves M thetaddot = tau - G_arm - m_eq Jx^T (Jxdot omega - g_vec) (paper-notes.md): the
+        kinematic terms of :meth:`_terms`, then M and the right-hand side, solved by Cramer's rule
+        (M is symmetric positive definite, well conditioned), through the closures of :func:`_compile`.
         """
-        meq, ieq = self._meq, self._ieq
-        S, jx, bias = self._terms(th, w)
-        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = jx
-        b0, b1, b2 = bias[0], bias[1], bias[2] + self._g
-        k = self._k
-        r0 = tau[0] + k * S[0][4] - meq * (j00 * b0 + j10 * b1 + j20 * b2)
-        r1 = tau[1] + k * S[1][4] - meq * (j01 * b0 + j11 * b1 + j21 * b2)
-        r2 = tau[2] + k * S[2][4] - meq * (j02 * b0 + j12 * b1 + j22 * b2)
-        m00 = ieq + meq * (j00 * j00 + j10 * j10 + j20 * j20)
-        m11 = ieq + meq * (j01 * j01 + j11 * j11 + j21 * j21)
-        m22 = ieq + meq * (j02 * j02 + j12 * j12 + j22 * j22)
-        m01 = meq * (j00 * j01 + j10 * j11 + j20 * j21)
-        m02 = meq * (j00 * j02 + j10 * j12 + j20 * j22)
-        m12 = meq * (j01 * j02 + j11 * j12 + j21 * j22)
-        return _solve3(((m00, m01, m02), (m01, m11, m12), (m02, m12, m22)), (r0, r1, r2))
+        return list(self._accel(self._pose(float(th[0]), float(th[1]), float(th[2])),
+                                float(w[0]), float(w[1]), float(w[2]), float(tau[0]), float(tau[1]), float(tau[2])))
 
     def inverse_kinematics(self, p):
         """theta (rad) of the elbow-out solution for p (m), eq. 7 in its stable form.
@@ -193,46 +197,136 @@ class ScalarModel:
         acc = [-(b[i][0] * r[0] + b[i][1] * r[1] + b[i][2] * r[2]) / bd[i] for i in range(3)]
         return th, w, acc
 
-    def rk4_step(self, theta, omega, tau, h: float, substeps: int = 1):
+    def rk4_step(self, theta, omega, tau, h: float, substeps: int = 1, start=None):
         """Advance (theta rad, omega rad/s) by h seconds under constant tau (N*m) with RK4.
 
+        ``start``: :meth:`pose` of ``theta``, when the caller has it (then it is not computed again).
         Returns new (theta, omega) as lists of 3 floats.
         """
-        t0, t1, t2 = (float(v) for v in theta)
-        w0, w1, w2 = (float(v) for v in omega)
-        tau = tuple(float(v) for v in tau)
+        pose, accel = self._pose, self._accel
+        t0, t1, t2 = float(theta[0]), float(theta[1]), float(theta[2])
+        w0, w1, w2 = float(omega[0]), float(omega[1]), float(omega[2])
+        u0, u1, u2 = float(tau[0]), float(tau[1]), float(tau[2])
         dt = h / substeps
         half, sixth = 0.5 * dt, dt / 6.0
-        acc = self.acceleration
         for _ in range(substeps):
-            a1 = acc((t0, t1, t2), (w0, w1, w2), tau)
-            v2 = (w0 + half * a1[0], w1 + half * a1[1], w2 + half * a1[2])
-            a2 = acc((t0 + half * w0, t1 + half * w1, t2 + half * w2), v2, tau)
-            v3 = (w0 + half * a2[0], w1 + half * a2[1], w2 + half * a2[2])
-            a3 = acc((t0 + half * v2[0], t1 + half * v2[1], t2 + half * v2[2]), v3, tau)
-            v4 = (w0 + dt * a3[0], w1 + dt * a3[1], w2 + dt * a3[2])
-            a4 = acc((t0 + dt * v3[0], t1 + dt * v3[1], t2 + dt * v3[2]), v4, tau)
-            t0, t1, t2 = (t0 + sixth * (w0 + 2.0 * (v2[0] + v3[0]) + v4[0]),
-                          t1 + sixth * (w1 + 2.0 * (v2[1] + v3[1]) + v4[1]),
-                          t2 + sixth * (w2 + 2.0 * (v2[2] + v3[2]) + v4[2]))
-            w0, w1, w2 = (w0 + sixth * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0]),
-                          w1 + sixth * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1]),
-                          w2 + sixth * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2]))
+            a10, a11, a12 = accel(start or pose(t0, t1, t2), w0, w1, w2, u0, u1, u2)
+            start = None
+            v20 = w0 + half * a10; v21 = w1 + half * a11; v22 = w2 + half * a12
+            a20, a21, a22 = accel(pose(t0 + half * w0, t1 + half * w1, t2 + half * w2), v20, v21, v22, u0, u1, u2)
+            v30 = w0 + half * a20; v31 = w1 + half * a21; v32 = w2 + half * a22
+            a30, a31, a32 = accel(pose(t0 + half * v20, t1 + half * v21, t2 + half * v22), v30, v31, v32, u0, u1, u2)
+            v40 = w0 + dt * a30; v41 = w1 + dt * a31; v42 = w2 + dt * a32
+            a40, a41, a42 = accel(pose(t0 + dt * v30, t1 + dt * v31, t2 + dt * v32), v40, v41, v42, u0, u1, u2)
+            t0 = t0 + sixth * (w0 + 2.0 * (v20 + v30) + v40)
+            t1 = t1 + sixth * (w1 + 2.0 * (v21 + v31) + v41)
+            t2 = t2 + sixth * (w2 + 2.0 * (v22 + v32) + v42)
+            w0 = w0 + sixth * (a10 + 2.0 * (a20 + a30) + a40)
+            w1 = w1 + sixth * (a11 + 2.0 * (a21 + a31) + a41)
+            w2 = w2 + sixth * (a12 + 2.0 * (a22 + a32) + a42)
         return [t0, t1, t2], [w0, w1, w2]
-
-
-def _solve3(m, r):
-    """Solve the 3x3 system m x = r by Cramer's rule (m well conditioned: M is SPD)."""
-    (a, b, c), (d, e, f), (g, h, k) = m
-    A, B, C = e * k - f * h, f * g - d * k, d * h - e * g
-    det = a * A + b * B + c * C
-    x0 = (r[0] * A + r[1] * (c * h - b * k) + r[2] * (b * f - c * e)) / det
-    x1 = (r[0] * B + r[1] * (a * k - c * g) + r[2] * (c * d - a * f)) / det
-    x2 = (r[0] * C + r[1] * (b * g - a * h) + r[2] * (a * e - b * d)) / det
-    return [x0, x1, x2]
 
 
 def state_derivative(params: RobotParameters, state, tau):
     """d/dt (theta, omega) = (omega, thetaddot) with the numpy reference model (for solve_ivp)."""
     state = np.asarray(state, dtype=float)
     return np.concatenate((state[3:], forward_dynamics(params, state[:3], state[3:], tau)))
+
+
+def _compile(model):
+    """(pose, accel) for ``model``: ``pose(t0, t1, t2)`` is :meth:`ScalarModel._centres` and
+    :meth:`ScalarModel._fk` as one flat tuple (ValueError when the chains do not close);
+    ``accel(pose, w0, w1, w2, tau0, tau1, tau2)`` is :meth:`ScalarModel._terms` at that pose,
+    then the acceleration solve. The same float operations in the same order as those methods:
+    only names change (and, in Cramer's rule for the symmetric M, a cofactor is reused where its
+    mirror is the same product of the same two floats)."""
+    d, la, lb2 = model._d, model._la, model._lb2
+    nla = -la
+    ux0, ux1, ux2 = model._ux
+    uy0, uy1, uy2 = model._uy
+    meq, ieq, grav, km = model._meq, model._ieq, model._g, model._k
+    sin, cos, sqrt = math.sin, math.cos, math.sqrt
+
+    def pose(t0, t1, t2):
+        s0 = sin(t0); c0 = cos(t0); rad = d + la * c0
+        x1 = rad * ux0; y1 = rad * uy0; z1 = nla * s0
+        s1 = sin(t1); c1 = cos(t1); rad = d + la * c1
+        x2 = rad * ux1; y2 = rad * uy1; z2 = nla * s1
+        s2 = sin(t2); c2 = cos(t2); rad = d + la * c2
+        x3 = rad * ux2; y3 = rad * uy2; z3 = nla * s2
+        ax = x2 - x1; ay = y2 - y1; az = z2 - z1
+        dn = sqrt(ax * ax + ay * ay + az * az)
+        ex0 = ax / dn; ex1 = ay / dn; ex2 = az / dn
+        bx = x3 - x1; by = y3 - y1; bz = z3 - z1
+        i = ex0 * bx + ex1 * by + ex2 * bz
+        wx = bx - i * ex0; wy = by - i * ex1; wz = bz - i * ex2
+        j = sqrt(wx * wx + wy * wy + wz * wz)
+        ey0 = wx / j; ey1 = wy / j; ey2 = wz / j
+        ez0 = ex1 * ey2 - ex2 * ey1
+        ez1 = ex2 * ey0 - ex0 * ey2
+        ez2 = ex0 * ey1 - ex1 * ey0
+        x = dn / 2.0
+        y = (i * i + j * j) / (2.0 * j) - (i / j) * x
+        h2 = lb2 - x * x - y * y
+        if not h2 >= 0.0:
+            raise ValueError("joint angles do not close the kinematic chains (no assembly)")
+        h = sqrt(h2)
+        if ez2 > 0.0:
+            h = -h
+        return (x1, y1, z1, s0, c0, x2, y2, z2, s1, c1, x3, y3, z3, s2, c2,
+                x1 + x * ex0 + y * ey0 + h * ez0, y1 + x * ex1 + y * ey1 + h * ez1, z1 + x * ex2 + y * ey2 + h * ez2)
+
+    def accel(P, w0, w1, w2, tau0, tau1, tau2):
+        sx0, sy0, sz0, s0, c0, sx1, sy1, sz1, s1, c1, sx2, sy2, sz2, s2, c2, px, py, pz = P
+        a = px - sx0; bb = py - sy0; c = pz - sz0
+        dd = px - sx1; e = py - sy1; f = pz - sz1
+        g = px - sx2; h = py - sy2; k = pz - sz2
+        cx0 = la * s0 * ux0; cy0 = la * s0 * uy0; cz0 = la * c0
+        cx1 = la * s1 * ux1; cy1 = la * s1 * uy1; cz1 = la * c1
+        cx2 = la * s2 * ux2; cy2 = la * s2 * uy2; cz2 = la * c2
+        bd0 = a * cx0 + bb * cy0 + c * cz0
+        bd1 = dd * cx1 + e * cy1 + f * cz1
+        bd2 = g * cx2 + h * cy2 + k * cz2
+        A = e * k - f * h; Bc = f * g - dd * k; C = dd * h - e * g
+        inv = 1.0 / (a * A + bb * Bc + c * C)
+        q00 = A * inv; q01 = (c * h - bb * k) * inv; q02 = (bb * f - c * e) * inv
+        q10 = Bc * inv; q11 = (a * k - c * g) * inv; q12 = (c * dd - a * f) * inv
+        q20 = C * inv; q21 = (bb * g - a * h) * inv; q22 = (a * e - bb * dd) * inv
+        j00 = -q00 * bd0; j01 = -q01 * bd1; j02 = -q02 * bd2
+        j10 = -q10 * bd0; j11 = -q11 * bd1; j12 = -q12 * bd2
+        j20 = -q20 * bd0; j21 = -q21 * bd1; j22 = -q22 * bd2
+        xd0 = j00 * w0 + j01 * w1 + j02 * w2
+        xd1 = j10 * w0 + j11 * w1 + j12 * w2
+        xd2 = j20 * w0 + j21 * w1 + j22 * w2
+        bx0 = xd0 + cx0 * w0; by0 = xd1 + cy0 * w0; bz0 = xd2 + cz0 * w0
+        bx1 = xd0 + cx1 * w1; by1 = xd1 + cy1 * w1; bz1 = xd2 + cz1 * w1
+        bx2 = xd0 + cx2 * w2; by2 = xd1 + cy2 * w2; bz2 = xd2 + cz2 * w2
+        r0 = (bx0 * xd0 + by0 * xd1 + bz0 * xd2
+              + (bx0 * cx0 + by0 * cy0 + bz0 * cz0 + la * w0 * (c0 * (a * ux0 + bb * uy0) - c * s0)) * w0)
+        r1 = (bx1 * xd0 + by1 * xd1 + bz1 * xd2
+              + (bx1 * cx1 + by1 * cy1 + bz1 * cz1 + la * w1 * (c1 * (dd * ux1 + e * uy1) - f * s1)) * w1)
+        r2 = (bx2 * xd0 + by2 * xd1 + bz2 * xd2
+              + (bx2 * cx2 + by2 * cy2 + bz2 * cz2 + la * w2 * (c2 * (g * ux2 + h * uy2) - k * s2)) * w2)
+        b0 = -(q00 * r0 + q01 * r1 + q02 * r2)
+        b1 = -(q10 * r0 + q11 * r1 + q12 * r2)
+        b2 = -(q20 * r0 + q21 * r1 + q22 * r2) + grav
+        r0 = tau0 + km * c0 - meq * (j00 * b0 + j10 * b1 + j20 * b2)
+        r1 = tau1 + km * c1 - meq * (j01 * b0 + j11 * b1 + j21 * b2)
+        r2 = tau2 + km * c2 - meq * (j02 * b0 + j12 * b1 + j22 * b2)
+        m00 = ieq + meq * (j00 * j00 + j10 * j10 + j20 * j20)
+        m11 = ieq + meq * (j01 * j01 + j11 * j11 + j21 * j21)
+        m22 = ieq + meq * (j02 * j02 + j12 * j12 + j22 * j22)
+        m01 = meq * (j00 * j01 + j10 * j11 + j20 * j21)
+        m02 = meq * (j00 * j02 + j10 * j12 + j20 * j22)
+        m12 = meq * (j01 * j02 + j11 * j12 + j21 * j22)
+        # Cramer's rule for the symmetric M: its cofactors pair up (a product and its mirror are the same float)
+        A = m11 * m22 - m12 * m12
+        B = m12 * m02 - m01 * m22
+        C = m01 * m12 - m11 * m02
+        det = m00 * A + m01 * B + m02 * C
+        D = m02 * m01 - m00 * m12
+        return ((r0 * A + r1 * B + r2 * C) / det,
+                (r0 * B + r1 * (m00 * m22 - m02 * m02) + r2 * D) / det,
+                (r0 * C + r1 * D + r2 * (m00 * m11 - m01 * m01)) / det)
+
+    return pose, accel

@@ -39,6 +39,7 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         for axis in "xyz":
             register_output(self, axis, f"platform position {axis} in the base frame", "m")
         self._model = None
+        self._pose = None       # ScalarModel.pose of theta, once initialised
         self._time = 0.0
 
     def to_xml(self, model_options=None):
@@ -73,15 +74,19 @@ class DeltaPlant(BlockReals, Fmi2Slave):
             fail(self, "could not initialise", exc, self._time)
 
     def _set_state(self, theta, omega):
-        self.x, self.y, self.z = self._model.position(theta)
+        # the pose of theta gives the position outputs, and the next step's first RK4 stage reuses it
+        pose = self._model.pose(theta)
+        self.x, self.y, self.z = pose[-3:]
         self.theta[:] = theta
         self.omega[:] = omega
+        self._pose = pose
 
     def do_step(self, current_time, step_size):
         if not check_finite(self, ("tau[1]", "tau[2]", "tau[3]"), self.tau, current_time):
             return False
         try:
-            theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps)
+            theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps,
+                                                self._pose)
             if not all(map(math.isfinite, theta + omega)):
                 raise ValueError(f"the state is not finite: theta = {theta} rad, omega = {omega} rad/s")
             self._set_state(theta, omega)
