@@ -62,6 +62,30 @@ class Reference:
         """The references at t (s), as arrays of shape (3,)."""
         return ReferenceSample(*(np.array(values, dtype=float) for values in self.lists(t)))
 
+    @property
+    def samplable(self) -> bool:
+        """Whether :meth:`sample` serves this reference: a quintic joint plan (not a re-timed one,
+        components.time_optimal) and a feedforward that does not depend on the state."""
+        return (self.mode == "combined" and self.feedforward in ("none", "hold")
+                and hasattr(self.joint, "evaluate_many"))
+
+    def sample(self, times):
+        """The flattened :meth:`lists` at each of ``times`` (s), one row per time: theta, omega, alpha,
+        position, tau_ff (15 floats), as an array; the same floats as ``lists(t)``, time by time
+        (:meth:`JointPlan.evaluate_many`, :meth:`ScalarModel.positions`). None where that is not
+        made on whole arrays (not :attr:`samplable`: mode "cartesian", a re-timed plan, or a feedforward
+        that depends on the state, "gravity" or "inverse_dynamics"). A row that lists(t) would refuse
+        (a pose that does not close) is not finite: its caller asks lists(t) instead, which says why.
+        """
+        if not self.samplable:
+            return None
+        motion = self.joint.evaluate_many(times)                     # (n, 3, 3): theta, omega, alpha
+        out = np.empty((len(motion), 15))
+        out[:, :9] = motion.reshape(len(motion), 9)
+        out[:, 9:12] = self._model.positions(motion[:, 0])
+        out[:, 12:] = self._hold if self.feedforward == "hold" else 0.0
+        return out
+
     def lists(self, t: float) -> tuple:
         """The same references as plain lists of floats (theta, omega, alpha, position, tau_ff): what
         the planner FMU publishes every step, without building arrays only to take them apart."""
@@ -82,6 +106,56 @@ class Reference:
         else:
             ff = [0.0, 0.0, 0.0]
         return theta, omega, alpha, p, list(ff)
+
+
+class ReferenceGrid:
+    """:meth:`Reference.sample` on one time grid, made a chunk at a time when first asked for.
+
+    The grid is that of a master stepping by ``step`` from ``start``: the k-th step starts at
+    ``start + k * step`` (k an integer, the float a master makes from a step counter) and its
+    references are those at its end, ``(start + k * step) + step``. :meth:`row` answers for a
+    step on that grid, bit for bit, and None for any other (another step size, a time off the
+    grid, a pose that does not close): the caller then evaluates the reference itself.
+    """
+
+    CHUNK = 1024      #: rows made at a time (about 1 ms of numpy work, half a MB of lists)
+    KEEP = 4          #: chunks kept (a run goes forward; a rolled-back one makes a chunk again)
+
+    def __init__(self, reference: Reference, start: float, step: float):
+        self.reference, self.start, self.step = reference, float(start), float(step)
+        self._chunks = {}
+
+    @classmethod
+    def of(cls, reference: Reference, start: float, step: float):
+        """The grid, or None when the reference cannot be sampled on whole arrays (:meth:`Reference.sample`)."""
+        return cls(reference, start, step) if reference.samplable else None
+
+    def row(self, current_time: float, step_size: float):
+        """The 15 references (list: theta, omega, alpha, position, tau_ff) at current_time + step_size for
+        the step [current_time, current_time + step_size] on the grid; None off the grid."""
+        step, start = self.step, self.start
+        if step_size != step:
+            return None
+        count = (current_time - start) / step
+        if not 0.0 <= count < 1e15:       # before the start, NaN or beyond any run
+            return None
+        k = round(count)
+        if start + k * step != current_time:
+            return None
+        chunk = self._chunks.get(k // self.CHUNK)
+        if chunk is None:
+            chunk = self._make(k // self.CHUNK)
+        return chunk[k % self.CHUNK]
+
+    def _make(self, c: int) -> list:
+        k = np.arange(c * self.CHUNK, (c + 1) * self.CHUNK, dtype=float)
+        sampled = self.reference.sample((self.start + k * self.step) + self.step)
+        finite = np.isfinite(sampled).all(axis=1).tolist()
+        chunk = [row if ok else None for row, ok in zip(sampled.tolist(), finite)]
+        if len(self._chunks) >= self.KEEP:
+            del self._chunks[next(iter(self._chunks))]
+        self._chunks[c] = chunk
+        return chunk
 
 
 def simulate(params: RobotParameters, reference: Reference, gains: PIDGains, stop_time: float,

@@ -15,6 +15,7 @@ samples). End conditions:
 from __future__ import annotations
 
 import bisect
+from itertools import repeat
 from dataclasses import dataclass
 from math import factorial
 
@@ -120,6 +121,40 @@ class JointPlan:
         dt = s - breaks[i]
         powers = np.array([1.0, dt, dt * dt, dt ** 3, dt ** 4, dt ** 5])
         return powers @ self._coef[i]
+
+    def evaluate_many(self, times) -> np.ndarray:
+        """:meth:`evaluate`'s theta, thetadot and thetaddot at each of ``times`` (s), shape (len, 3, 3):
+        the same floats, time by time.
+
+        Every float operation is the one :meth:`evaluate` makes for that time, on whole arrays: the
+        interval by the same comparisons, the powers of dt as the same products (``**`` on Python
+        floats, not numpy's power, which may be vectorised differently), and the products with the
+        interval's coefficients by numpy's matmul of each time's powers, which goes to BLAS as the
+        same vector-matrix product as evaluate's (a summation numpy's elementwise operations could
+        not reproduce; tests/components/test_planners.py checks the equality).
+        """
+        t = np.asarray(times, dtype=float)
+        out = np.zeros((len(t), 3, 3))
+        first, last = self.times[0], self.times[-1]
+        out[t <= first, 0] = self.samples[0]
+        out[(t >= last) & ~(t <= first), 0] = self.samples[-1]
+        inside = np.flatnonzero(~((t <= first) | (t >= last)))
+        if not len(inside):
+            return out
+        breaks = np.asarray(self._breaks)
+        s = np.minimum(np.maximum(t[inside], self._breaks[0]), float(last))
+        interval = np.maximum(np.searchsorted(breaks, s, side="right") - 1, 0)
+        dt = s - breaks[interval]
+        listed = dt.tolist()
+        powers = np.empty((len(inside), 6))
+        powers[:, 0], powers[:, 1], powers[:, 2] = 1.0, dt, dt * dt
+        for power in (3, 4, 5):
+            powers[:, power] = np.fromiter(map(pow, listed, repeat(power)), float, len(listed))
+        # one matmul per run of times in one interval: each row's (6,) @ (3, 6, 3), as evaluate's
+        cuts = np.flatnonzero(np.diff(interval)) + 1
+        for a, b in zip(np.concatenate(([0], cuts)), np.concatenate((cuts, [len(inside)]))):
+            out[inside[a:b]] = np.matmul(powers[a:b, None, None, :], self._coef[interval[a], :3])[:, :, 0, :]
+        return out
 
     def derivatives(self, times, order: int = 0) -> np.ndarray:
         """The order-th derivative of theta at an array of times (inside the plan), (len, 3)."""

@@ -74,6 +74,42 @@ class ScalarModel:
             raise ValueError(f"joint angles theta = ({', '.join(f'{v:.6g}' for v in th)}) rad do not close "
                              f"the kinematic chains (no assembly)") from None
 
+    def positions(self, theta) -> np.ndarray:
+        """:meth:`position` of each row of ``theta`` (n, 3) rad, as an (n, 3) array in m: the same floats,
+        row by row (each operation of the pose, in the same order, on whole columns; sine and cosine
+        by the math module, as the pose takes them). A row whose chains do not close is not finite."""
+        with np.errstate(all="ignore"):
+            return self._positions(np.asarray(theta, dtype=float))
+
+    def _positions(self, th):
+        d, la, lb2 = self._d, self._la, self._lb2
+        centres = []
+        n = len(th)
+        for i in range(3):
+            col = th[:, i].tolist()
+            s = np.fromiter(map(math.sin, col), float, n)
+            c = np.fromiter(map(math.cos, col), float, n)
+            rad = d + la * c
+            centres.append((rad * self._ux[i], rad * self._uy[i], -la * s))
+        (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = centres
+        ax, ay, az = x2 - x1, y2 - y1, z2 - z1
+        dn = np.sqrt(ax * ax + ay * ay + az * az)
+        ex0, ex1, ex2 = ax / dn, ay / dn, az / dn
+        bx, by, bz = x3 - x1, y3 - y1, z3 - z1
+        i = ex0 * bx + ex1 * by + ex2 * bz
+        wx, wy, wz = bx - i * ex0, by - i * ex1, bz - i * ex2
+        j = np.sqrt(wx * wx + wy * wy + wz * wz)
+        ey0, ey1, ey2 = wx / j, wy / j, wz / j
+        ez0, ez1, ez2 = ex1 * ey2 - ex2 * ey1, ex2 * ey0 - ex0 * ey2, ex0 * ey1 - ex1 * ey0
+        x = dn / 2.0
+        y = (i * i + j * j) / (2.0 * j) - (i / j) * x
+        h2 = lb2 - x * x - y * y
+        closed = h2 >= 0.0
+        h = np.sqrt(np.where(closed, h2, np.nan))
+        h = np.where(ez2 > 0.0, -h, h)
+        return np.column_stack((x1 + x * ex0 + y * ey0 + h * ez0, y1 + x * ex1 + y * ey1 + h * ez1,
+                                z1 + x * ex2 + y * ey2 + h * ez2))
+
     def _fk(self, S):
         (x1, y1, z1, _, _), (x2, y2, z2, _, _), (x3, y3, z3, _, _) = S
         ax, ay, az = x2 - x1, y2 - y1, z2 - z1

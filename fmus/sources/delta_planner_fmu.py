@@ -2,10 +2,17 @@
 
 No inputs. Plans once when initialisation ends, then every output is a pure
 function of time: after doStep(t, h) the outputs are the references at t + h.
+
+The plan is fixed from then on, so the references of the steps of the size of the first
+doStep, on the grid start + k h, are sampled on whole arrays a chunk at a time
+(components.closed_loop.ReferenceGrid, the same floats as evaluating them one by one): such a
+doStep is a look-up, and the master's read of every output returns the row. A step of another
+size or off that grid evaluates the plan at its time, as before.
 """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial
 
+from components.closed_loop import ReferenceGrid
 from components.planner import LIMIT_FIELDS, PlannerSettings
 from delta_fmi_support import (BlockReals, fail, finish_model_description, register_output, register_parameter,
                                register_robot_parameters, register_vector, robot_parameters, tidy_sys_path)
@@ -25,6 +32,9 @@ _SETTINGS = {
     "timing": '"fixed" (LSPB, the paper\'s) or "time_optimal" (TOPP-RA under the limits; combined mode)',
     "sample_time": "the step the plan is checked against its joint limits at, s",
 }
+#: the outputs in value-reference order: the columns of Reference.sample
+_OUTPUT_ORDER = [f"{name}[{j}]" for name in ("theta_ref", "omega_ref", "alpha_ref") for j in (1, 2, 3)] + [
+    "x_ref", "y_ref", "z_ref"] + [f"tau_ff[{j}]" for j in (1, 2, 3)]
 #: per-joint limits: name -> (what, unit); 1e30 and above: no limit
 _LIMITS = {"max_velocity": ("velocity limit of joint", "rad/s"),
            "max_acceleration": ("acceleration limit of joint", "rad/s^2"),
@@ -72,15 +82,21 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
         for axis in "xyz":
             register_output(self, f"{axis}_ref", f"reference platform position {axis} in the base frame", "m")
         register_vector(self, "tau_ff", Fmi2Causality.output, "feedforward torque of joint", "N*m")
+        #: every output's value reference, in the order of the rows of a ReferenceGrid
+        self._outputs = [vr for vr, v in self.vars.items() if v.causality == Fmi2Causality.output]
+        assert [self.vars[vr].name for vr in self._outputs] == _OUTPUT_ORDER
         self._reference = None
         self._previewed = None  # ((settings, start time), reference, report) of the plan made in initialisation mode
-        self._time = 0.0
+        self._grid = None       # the ReferenceGrid of the first doStep's size (False: the plan cannot be sampled)
+        self._row = None        # the outputs as a row of the grid, after a looked-up doStep (else None)
+        self._stale = False     # the output attributes lag behind _row
+        self._start = self._time = 0.0
 
     def to_xml(self, model_options=None):
         return finish_model_description(super().to_xml(model_options or {}), {})
 
     def setup_experiment(self, start_time, *args):
-        self._time = float(start_time)
+        self._start = self._time = float(start_time)
 
     def _settings(self) -> PlannerSettings:
         return PlannerSettings(robot=robot_parameters(self), **{n: getattr(self, n) for n in _SETTINGS},
@@ -89,13 +105,28 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
     def get_real(self, vrs):
         """In initialisation mode the outputs are calculated from the parameters as they are then (FMI 2.0:
         initial = calculated): a master that reads them before initialisation ends gets the plan's first
-        point, not zeros. A plan that cannot be made yet leaves the start values; exit says why."""
-        if self._reference is None:
+        point, not zeros. A plan that cannot be made yet leaves the start values; exit says why.
+
+        After a looked-up doStep, a read of every output in order is the grid's row itself (pythonfmu
+        only reads the list it is given); any other read first brings the output attributes up to it."""
+        row = self._row
+        if row is not None:
+            if vrs == self._outputs:
+                return row
+            if self._stale:
+                self._sync(row)
+        elif self._reference is None:
             try:
                 self._preview()
             except Exception:
                 pass
         return super().get_real(vrs)
+
+    def _sync(self, row):
+        self.theta_ref[:], self.omega_ref[:], self.alpha_ref[:] = row[0:3], row[3:6], row[6:9]
+        self.x_ref, self.y_ref, self.z_ref = row[9:12]
+        self.tau_ff[:] = row[12:15]
+        self._stale = False
 
     def _make_plan(self):
         """(reference, report) for the parameters as they are now; the plan of an earlier read in
@@ -127,14 +158,29 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
         self.theta_ref[:], self.omega_ref[:], self.alpha_ref[:], position, self.tau_ff[:] = reference.lists(t)
         self.x_ref, self.y_ref, self.z_ref = position
         self._time = t
+        self._row, self._stale = None, False
 
     def do_step(self, current_time, step_size):
+        grid = self._grid
+        if grid is None:
+            grid = self._grid = ReferenceGrid.of(self._reference, self._start, step_size) or False
+        row = grid.row(current_time, step_size) if grid else None
         t = current_time + step_size
+        if row is not None:
+            self._row, self._stale, self._time = row, True, t
+            return True
         try:
             self._publish(t)
         except Exception as exc:
             fail(self, "could not evaluate the plan", exc, t)
         return True
+
+    def terminate(self):
+        """The outputs stay readable (FMI 2.0 allows getting values when terminated); the sampled grid,
+        a few MB, goes (pythonfmu 0.7 never releases a freed instance: what it holds stays in memory)."""
+        if self._stale:
+            self._sync(self._row)
+        self._row, self._grid = None, None
 
     def _get_fmu_state(self):
         return {"time": self._time}

@@ -50,6 +50,34 @@ def test_planner_outputs_equal_components_plan(fmu_paths, mode):
         np.testing.assert_allclose([res["x_ref"][k], res["y_ref"][k], res["z_ref"][k]], r.position, atol=1e-12)
 
 
+def test_planner_looked_up_steps_read_as_the_plan_evaluated_at_each_time(fmu_paths):
+    """Steps on the grid of the first step's size are looked up (README, Speed); a read of every output,
+    a read of one output, and a step off the grid all give the plan evaluated at that time, bit for bit."""
+    import struct
+
+    from components.planner import PlannerSettings
+
+    names = V3("theta_ref") + V3("omega_ref") + V3("alpha_ref") + ["x_ref", "y_ref", "z_ref"] + V3("tau_ff")
+    plan = PlannerSettings().plan()
+    want = lambda t: struct.pack("15d", *[v for part in plan.lists(t) for v in part])  # noqa: E731
+    with Fmu(fmu_paths["DeltaPlanner"], "planner") as fmu:
+        fmu.instantiate(0.0)
+        fmu.exit_initialization()
+        read = fmu.real_reader(names)
+        for k in range(2500):
+            fmu.do_step(k * H, H)
+            assert struct.pack("15d", *read()) == want(k * H + H), f"k = {k}"
+            if k % 250 == 0:
+                assert struct.pack("15d", *[fmu.get(n) for n in names]) == want(k * H + H)
+        t = 2500 * H + 1e-7           # off the grid: evaluated
+        fmu.do_step(t, H)
+        assert struct.pack("15d", *read()) == want(t + H)
+        fmu.do_step(2600 * H, 2 * H)  # another step size: evaluated
+        assert struct.pack("15d", *read()) == want(2600 * H + 2 * H)
+        fmu.do_step(2700 * H, H)      # back on the grid
+        assert struct.pack("15d", *read()) == want(2700 * H + H)
+
+
 def _controller(path, **params):
     fmu = Fmu(path, "pid")
     fmu.instantiate(0.0)
