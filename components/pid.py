@@ -96,3 +96,30 @@ def pid_step(gains: PIDGains, state: PIDState, error, tau_ff=(0.0, 0.0, 0.0)):
         integ.append(i_new)
         deriv.append(d)
     return tuple(tau), PIDState(tuple(integ), tuple(float(e) for e in error[:3]), tuple(deriv), True)
+
+
+def pid_sampler(gains: PIDGains):
+    """``sample(state, e1, e2, e3, ff1, ff2, ff3) -> (tau, next state)``: :func:`pid_step` for ``gains``
+    on floats (errors theta_ref - theta in rad, feedforward in N*m), made once per set of gains.
+
+    The paper's PID (no derivative filter, no torque limit, what the controller FMU runs every
+    sample) is written out joint by joint: the same float operations in the same order as
+    pid_step's, for the same floats (tests/components/test_pid_analysis.py). Any other gains go
+    through pid_step itself.
+    """
+    if gains.derivative_filter > 0.0 or gains.torque_limit != math.inf:
+        return lambda state, e0, e1, e2, f0, f1, f2: pid_step(gains, state, (e0, e1, e2), (f0, f1, f2))
+    h = gains.sample_time
+    (p0, p1, p2), (i0, i1, i2), (d0, d1, d2) = gains.Kp, gains.Ki, gains.Kd
+    new = tuple.__new__
+
+    def sample(state, e0, e1, e2, f0, f1, f2):
+        integral, previous, _, started = state
+        if started:
+            q0, q1, q2 = (e0 - previous[0]) / h, (e1 - previous[1]) / h, (e2 - previous[2]) / h
+        else:
+            q0 = q1 = q2 = 0.0
+        n0, n1, n2 = integral[0] + e0 * h, integral[1] + e1 * h, integral[2] + e2 * h
+        return ((p0 * e0 + i0 * n0 + d0 * q0 + f0, p1 * e1 + i1 * n1 + d1 * q1 + f1, p2 * e2 + i2 * n2 + d2 * q2 + f2),
+                new(PIDState, ((n0, n1, n2), (e0, e1, e2), (q0, q1, q2), True)))
+    return sample

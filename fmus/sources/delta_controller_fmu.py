@@ -20,7 +20,7 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from components.pid import PIDGains, PIDState, pid_step
+from components.pid import PIDGains, PIDState, pid_sampler, pid_step
 from components.stepping import same_step
 from delta_fmi_support import (BlockReals, check_finite, fail, finish_model_description, register_parameter,
                                register_vector, tidy_sys_path)
@@ -56,6 +56,8 @@ class DeltaController(BlockReals, Fmi2Slave):
             register_vector(self, name, Fmi2Causality.input, what, unit, on_set=self._invalidate)
         register_vector(self, "tau", Fmi2Causality.output, "commanded torque of joint", "N*m", read=self._output)
         self._gains = None
+        self._sampler = None    # pid_sampler of the gains, once initialised
+        self._h = None          # their sample time, s
         self._state = PIDState()
         self._next = None       # (tau, state) of the current inputs at the current sample, once computed
         self._fresh = False     # an input was set since the last doStep
@@ -83,6 +85,7 @@ class DeltaController(BlockReals, Fmi2Slave):
             self._gains = self._parameters()
         except Exception as exc:
             fail(self, "has invalid parameters", exc, self._time)
+        self._sampler, self._h = pid_sampler(self._gains), self._gains.sample_time
 
     def _pid(self, gains):
         error = [self.theta_ref[j] - self.theta[j] for j in range(3)]
@@ -90,9 +93,11 @@ class DeltaController(BlockReals, Fmi2Slave):
 
     def _sample(self):
         """(tau, next state) of the PID at the current sample for the current inputs."""
-        if self._next is None:
-            self._next = self._pid(self._gains)
-        return self._next
+        sample = self._next
+        if sample is None:
+            r, y, f = self.theta_ref, self.theta, self.tau_ff
+            sample = self._next = self._sampler(self._state, r[0] - y[0], r[1] - y[1], r[2] - y[2], f[0], f[1], f[2])
+        return sample
 
     def _output(self):
         if self._gains is None:      # initialisation mode: the first sample's torque for the inputs so far
@@ -105,15 +110,16 @@ class DeltaController(BlockReals, Fmi2Slave):
         return self._sample()[0]
 
     def do_step(self, current_time, step_size):
-        h = self._gains.sample_time
-        if not same_step(step_size, h):
+        h = self._h
+        if step_size != h and not same_step(step_size, h):
             self.log(f"DeltaController '{self.instance_name}': doStep of {step_size!r} s at t = {current_time:.6g} s "
                      f"differs from sample_time = {h!r} s; set sample_time to the communication step",
                      Fmi2Status.error)
             return False
-        values = self.theta_ref + self.theta + self.tau_ff
-        if not check_finite(self, _INPUT_NAMES, values, current_time):
-            return False
+        r, y, f = self.theta_ref, self.theta, self.tau_ff
+        total = r[0] + r[1] + r[2] + y[0] + y[1] + y[2] + f[0] + f[1] + f[2]
+        if total - total != 0.0 and not check_finite(self, _INPUT_NAMES, r + y + f, current_time):
+            return False        # (a finite sum means every input is finite; check_finite names the one that is not)
         tau, self._state = self._sample()
         self.tau[:] = tau
         self._next, self._fresh = None, False
@@ -128,9 +134,9 @@ class DeltaController(BlockReals, Fmi2Slave):
 
     def _set_fmu_state(self, state):
         self._time = state["time"]
-        self._state = PIDState(tuple(state["integral"]), tuple(state["previous_error"]),
-                               tuple(state["derivative"]), bool(state["started"]))
+        self._state = PIDState(*(tuple(map(float, state[key])) for key in ("integral", "previous_error", "derivative")),
+                               bool(state["started"]))
         for vec, values in zip((self.theta_ref, self.theta, self.tau_ff), state["inputs"]):
-            vec[:] = values
+            vec[:] = map(float, values)
         self.tau[:] = state["held"]
         self._next, self._fresh = None, bool(state["fresh"])

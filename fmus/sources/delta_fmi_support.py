@@ -36,6 +36,8 @@ class BlockReals:
     met, a reader (writer) is built once: runs of consecutive elements of one vector become one
     slice, and an input vector's ``on_set`` is called once per call. Values and their order are
     exactly pythonfmu's; a reference outside these blocks goes the pythonfmu way (and its errors).
+    The last list of references read (written) is compared first, before any look-up: a master
+    repeats the same call every step.
     """
 
     def _table(self, name: str) -> dict:
@@ -61,6 +63,9 @@ class BlockReals:
         return parts
 
     def get_real(self, vrs):
+        last = self.__dict__.get("_delta_last_read")
+        if last is not None and last[0] == vrs:     # the master reads the same references every step
+            return last[1]()
         key = tuple(vrs)
         cache = self._table("_delta_readers")
         reader = cache.get(key)
@@ -69,16 +74,25 @@ class BlockReals:
             if parts is None:
                 return super().get_real(vrs)
             parts = [(src, a, b) for src, a, b, _, _ in parts]
+            if len(parts) == 1:
+                (src, a, b), = parts
 
-            def reader():
-                out = []
-                for src, a, b in parts:
-                    out += src()[a:b]
-                return out
+                def reader():
+                    return list(src()[a:b])
+            else:
+                def reader():
+                    out = []
+                    for src, a, b in parts:
+                        out += src()[a:b]
+                    return out
             cache[key] = reader
+        self.__dict__["_delta_last_read"] = (list(vrs), reader)
         return reader()
 
     def set_real(self, vrs, values):
+        last = self.__dict__.get("_delta_last_write")
+        if last is not None and last[0] == vrs:     # ... and writes the same references every step
+            return last[1](values)
         key = tuple(vrs)
         cache = self._table("_delta_writers")
         writer = cache.get(key)
@@ -98,6 +112,7 @@ class BlockReals:
                 for hook in hooks:
                     hook()
             cache[key] = writer
+        self.__dict__["_delta_last_write"] = (list(vrs), writer)
         writer(values)
 
 

@@ -15,6 +15,9 @@ from delta_fmi_support import (BlockReals, check_finite, fail, finish_model_desc
                                robot_parameters, tidy_sys_path)
 
 
+_OUTPUT_ORDER = [f"{name}[{j}]" for name in ("theta", "omega") for j in (1, 2, 3)] + ["x", "y", "z"]
+
+
 class DeltaPlant(BlockReals, Fmi2Slave):
     author = "delta-cosim"
     description = "Delta parallel robot, lumped rigid-body model (paper eqs. 13-22), explicit RK4"
@@ -38,8 +41,12 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         self.x = self.y = self.z = 0.0
         for axis in "xyz":
             register_output(self, axis, f"platform position {axis} in the base frame", "m")
+        #: every output's value reference, in order: theta, omega, x, y, z (the row _set_state makes)
+        self._outputs = [vr for vr, v in self.vars.items() if v.causality == Fmi2Causality.output]
+        assert [self.vars[vr].name for vr in self._outputs] == _OUTPUT_ORDER
         self._model = None
         self._pose = None       # ScalarModel.pose of theta, once initialised
+        self._row = None        # the outputs in that order, once initialised
         self._time = 0.0
 
     def to_xml(self, model_options=None):
@@ -50,7 +57,10 @@ class DeltaPlant(BlockReals, Fmi2Slave):
 
     def get_real(self, vrs):
         """In initialisation mode the outputs are calculated from the parameters (FMI 2.0: initial =
-        calculated): the initial state theta0, omega0 and the platform position there."""
+        calculated): the initial state theta0, omega0 and the platform position there. Once initialised,
+        a read of every output in order (the master's, every step) is the row of the state itself."""
+        if vrs == self._outputs and self._row is not None:
+            return self._row
         if self._model is None:
             self.theta[:], self.omega[:] = self.theta0, self.omega0
             try:
@@ -76,10 +86,10 @@ class DeltaPlant(BlockReals, Fmi2Slave):
     def _set_state(self, theta, omega):
         # the pose of theta gives the position outputs, and the next step's first RK4 stage reuses it
         pose = self._model.pose(theta)
-        self.x, self.y, self.z = pose[-3:]
+        self.x, self.y, self.z = position = pose[-3:]
         self.theta[:] = theta
         self.omega[:] = omega
-        self._pose = pose
+        self._pose, self._row = pose, [*theta, *omega, *position]
 
     def do_step(self, current_time, step_size):
         if not check_finite(self, ("tau[1]", "tau[2]", "tau[3]"), self.tau, current_time):
@@ -87,7 +97,8 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         try:
             theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps,
                                                 self._pose)
-            if not all(map(math.isfinite, theta + omega)):
+            total = sum(theta) + sum(omega)
+            if total - total != 0.0 and not all(map(math.isfinite, theta + omega)):
                 raise ValueError(f"the state is not finite: theta = {theta} rad, omega = {omega} rad/s")
             self._set_state(theta, omega)
         except (ValueError, ZeroDivisionError, OverflowError) as exc:
