@@ -88,13 +88,19 @@ _SHARED = {}
 
 
 def _extraction(path: Path, policy) -> tuple:
-    """(folder, owned): a shared extraction per file and content, or a new one owned by the caller."""
+    """(folder, owned): a shared extraction per file and content, or a new one owned by the caller.
+
+    A shared one is reused across runs from our cache folder, keyed by the file's SHA-256
+    (:func:`orchestrator.cache.extraction`; a temporary one when there is no usable cache)."""
     if not policy.share_extraction:
         return extract(str(path), unzipdir=temporary_folder(f"{path.stem}_")), True
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     if key not in _SHARED:
-        _SHARED[key] = extract(str(path), unzipdir=temporary_folder(f"{path.stem}_"))
+        from . import cache
+
+        _SHARED[key] = (cache.extraction(path, extract)
+                        or extract(str(path), unzipdir=temporary_folder(f"{path.stem}_")))
     return _SHARED[key], False
 
 
