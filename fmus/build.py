@@ -28,9 +28,12 @@ shim's source too), or that lacks the shim where it could have it.
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import importlib.metadata
 import importlib.util
+import json
+import os
 import re
 import sys
 import tempfile
@@ -85,14 +88,20 @@ def unavailable(name: str):
     return None
 
 
+@functools.lru_cache(maxsize=None)
+def _version(dist: str):
+    """The installed version of ``dist``, or None (looked up once a process: each look-up reads metadata)."""
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
 def _requirements(name: str) -> str:
     lines = []
     for dist in PYTHON_FMUS[name].requirements:
-        try:
-            major = importlib.metadata.version(dist).split(".")[0]
-            lines.append(f"{dist}>={major}")
-        except importlib.metadata.PackageNotFoundError:
-            lines.append(dist)
+        version = _version(dist)
+        lines.append(dist if version is None else f"{dist}>={version.split('.')[0]}")
     return "\n".join(lines) + "\n"
 
 
@@ -101,20 +110,84 @@ def _helpers() -> set:
     return {p.stem for p in SOURCES.glob("*.py")} - {Path(s).stem for s in SCRIPTS.values()}
 
 
-def _imports(path: Path) -> tuple:
+_IMPORTS = {}
+"""(path, helper module names, source text) -> what :func:`_imports` found: the FMUs share most of their
+files, and the freshness check of every run reads them; each text is parsed once a process, and once at
+all while it does not change (:func:`_known_imports`)."""
+
+
+def _cache_file() -> Path:
+    """Where what the sources import is kept between processes, keyed by their text: in our cache folder
+    (``$DELTA_COSIM_CACHE``, else ``$XDG_CACHE_HOME/delta-cosim``, else ``~/.cache/delta-cosim``)."""
+    base = os.environ.get("DELTA_COSIM_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "delta-cosim")
+    return Path(base) / "fmu-source-imports.json"
+
+
+@functools.lru_cache(maxsize=1)
+def _known_imports() -> dict:
+    """{key of a source text: [components modules, helper modules]} as kept by earlier processes."""
+    try:
+        known = json.loads(_cache_file().read_text())
+        return known if isinstance(known, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def _remember_imports(key: str, found) -> None:
+    known = _known_imports()
+    known[key] = [sorted(found[0]), sorted(found[1])]
+    path = _cache_file()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".fmu-source-imports-", dir=path.parent)
+        with os.fdopen(fd, "w") as fh:
+            json.dump(known, fh)
+        os.replace(tmp, path)
+    except OSError:
+        pass                # no cache folder: parse again next time
+
+
+def _statements(tree):
+    """Every statement of a module, nested ones included. An import is a statement, so this finds every
+    one that walking all the nodes would, without visiting the expressions (most of the nodes)."""
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            for child in getattr(node, field, ()):
+                todo.extend(child.body if isinstance(child, (ast.ExceptHandler, ast.match_case)) else [child])
+
+
+def _imports(path: Path, helpers=None) -> tuple:
     """(components modules, helper modules) that the file at ``path`` imports."""
-    mods, helpers = set(), set()
-    in_components = path.parent == COMPONENTS
-    for node in ast.walk(ast.parse(path.read_text())):
+    helpers = frozenset(_helpers() if helpers is None else helpers)
+    key = (path, helpers, path.read_text())
+    if key not in _IMPORTS:
+        in_components = path.parent == COMPONENTS
+        stored = hashlib.sha256(repr((in_components, sorted(helpers), key[2])).encode()).hexdigest()
+        found = _known_imports().get(stored)
+        if found is None:
+            found = _parse_imports(key[2], in_components, helpers)
+            _remember_imports(stored, found)
+        _IMPORTS[key] = (frozenset(found[0]), frozenset(found[1]))
+    mods, found = _IMPORTS[key]
+    return set(mods), set(found)
+
+
+def _parse_imports(text: str, in_components: bool, helpers) -> tuple:
+    mods, found = set(), set()
+    for node in _statements(ast.parse(text)):
         if not isinstance(node, ast.ImportFrom):
             continue
         if node.level == 1 and in_components:
             mods.update([node.module] if node.module else [a.name for a in node.names])   # from . import x
         elif node.level == 0 and node.module and node.module.startswith("components."):
             mods.add(node.module.split(".", 1)[1])
-        elif node.level == 0 and node.module in _helpers():
-            helpers.add(node.module)
-    return mods, helpers
+        elif node.level == 0 and node.module in helpers:
+            found.add(node.module)
+    return mods, found
 
 
 def packed_files(script: str) -> dict:
@@ -122,10 +195,10 @@ def packed_files(script: str) -> dict:
 
     The slave script itself is under the key ``None``.
     """
-    files, todo = {}, [SOURCES / script]
+    files, todo, known = {}, [SOURCES / script], _helpers()
     while todo:
         path = todo.pop()
-        mods, helpers = _imports(path)
+        mods, helpers = _imports(path, known)
         for name in sorted(mods):
             if f"{name}.py" not in files:
                 files[f"{name}.py"] = COMPONENTS / f"{name}.py"
@@ -144,7 +217,7 @@ def private_name(name: str) -> str:
         digest.update(f"{key}\0".encode() + path.read_bytes() + b"\0")
     for extra in (Path(__file__).read_bytes(), _requirements(name).encode(),
                   repr(sorted(PYTHON_FMUS[name].options.items())).encode(),
-                  importlib.metadata.version("pythonfmu").encode(), pythonfmu_shim.SOURCE.read_bytes()):
+                  _version("pythonfmu").encode(), pythonfmu_shim.SOURCE.read_bytes()):
         digest.update(extra + b"\0")
     version = components.__version__.replace(".", "_")
     return f"deltacosim_{version}_{digest.hexdigest()[:10]}"
