@@ -119,14 +119,26 @@ def recording_observers(scenario, csv_path: Path, every: int = 1):
     return observers, mode, waypoints
 
 
-def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None):
+def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None,
+             plotter=None):
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
 
-    ``realtime``: a real-time factor to pace the run at (None: as fast as it goes)."""
+    ``realtime``: a real-time factor to pace the run at (None: as fast as it goes). ``plotter``: the
+    :class:`~orchestrator.plots.PlotProcess` that draws the plots (started here when not given; the
+    sooner it starts, the more of its matplotlib import the run hides)."""
+    from .plots import PlotProcess
+
+    plotter = plotter or (PlotProcess() if plots else None)
+    try:
+        return _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime)
+    finally:
+        if plotter is not None:
+            plotter.close()
+
+
+def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime):
     from .master import run
     from .realtime import Pacer
-
-    from .plots import run_plots
 
     every = _every(scenario, output_interval)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -143,8 +155,8 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     if pacer is not None:
         summary["realtime"] = pacer.report()
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
-    if plots:
-        run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
+    if plotter is not None:
+        plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
     return summary, plot_data
 
 
@@ -191,15 +203,21 @@ def cmd_build(args):
 
 
 def cmd_run(args):
-    scenario = _prepare(args, args.mode)
-    paths = _fmu_paths(args.fmu_dir, scenario)
-    out = Path(args.out)
-    if args.realtime_factor is not None and not args.realtime:
-        raise ScenarioError("--realtime-factor needs --realtime")
-    factor = (1.0 if args.realtime_factor is None else args.realtime_factor) if args.realtime else None
-    if factor is not None and not factor > 0.0:
-        raise ScenarioError(f"--realtime-factor {factor!r} must be a number > 0")
-    metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval, realtime=factor)
+    from .plots import PlotProcess
+
+    plotter = PlotProcess()     # first: it imports matplotlib on the other core while this one prepares the run
+    try:
+        scenario = _prepare(args, args.mode)
+        paths = _fmu_paths(args.fmu_dir, scenario)
+        out = Path(args.out)
+        if args.realtime_factor is not None and not args.realtime:
+            raise ScenarioError("--realtime-factor needs --realtime")
+        factor = (1.0 if args.realtime_factor is None else args.realtime_factor) if args.realtime else None
+        if factor is not None and not factor > 0.0:
+            raise ScenarioError(f"--realtime-factor {factor!r} must be a number > 0")
+        metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval, realtime=factor, plotter=plotter)
+    finally:
+        plotter.close()
     print(_summary(metrics, out))
 
 
@@ -470,9 +488,11 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """Console-script entry: run, then leave (:func:`orchestrator.process.leave`; hard after an interrupt)."""
-    code = main()
-    leave(code, hard=code == 130)
+    """Console-script entry: run, then leave hard (:func:`orchestrator.process.leave`): every output is
+    written and closed by then, and the interpreter's teardown (a few tenths of a second with numpy,
+    scipy and the FMUs loaded) does nothing a finished command needs. After an interrupt it must not
+    run at all (leave says why)."""
+    leave(main(), hard=True)
 
 
 if __name__ == "__main__":

@@ -17,18 +17,33 @@ def _plt():
     return plt
 
 
-def _save(fig, path):
-    # margins fixed in inches: tight_layout costs a third of each figure's rendering time
+DPI = 110
+LEFT, RIGHT, BOTTOM, TOP = 0.9, 0.2, 0.6, 0.4
+"""Margins of every figure, in inches: fixed (tight_layout costs a third of each figure's rendering time)."""
+TIME_FIGURE_WIDTH = 8.0
+"""Width (in) of the figures over time (tracking, torque, error, jerk)."""
+TIME_AXES_PIXELS = round((TIME_FIGURE_WIDTH - LEFT - RIGHT) * DPI)
+"""Pixel columns across the axes of a figure over time."""
+
+
+def _layout(fig):
     width, height = fig.get_size_inches()
-    fig.subplots_adjust(left=0.9 / width, right=1 - 0.2 / width, bottom=0.6 / height, top=1 - 0.4 / height,
+    fig.subplots_adjust(left=LEFT / width, right=1 - RIGHT / width, bottom=BOTTOM / height, top=1 - TOP / height,
                         hspace=0.15)
-    fig.savefig(path, dpi=110)
+
+
+def _save(fig, path):
+    _layout(fig)
+    # zlib's fastest level: about an eighth off each save, files about a quarter bigger
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
     _plt().close(fig)
     return Path(path)
 
 
-MAX_BUCKETS = 2000
-"""Time buckets a plot keeps per signal: about twice the pixels across a figure."""
+MAX_BUCKETS = TIME_AXES_PIXELS
+"""Time buckets a plot keeps per signal: one per pixel column across the axes (the data, inside
+matplotlib's margins, spans fewer columns than that, so a bucket is narrower than a column). Each
+bucket is drawn as its min and its max: every column shows the extremes of the rows it covers."""
 
 
 class PlotData:
@@ -96,14 +111,14 @@ class PlotData:
         return self.first[:self.used][:, [self.names.index(n) for n in names]]
 
 
-def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
-    """Path against the waypoints (Fig. 3), joint tracking (Fig. 4), torques (Fig. 5),
-    tracking error (Fig. 6) and reference jerk, from thinned data (:class:`PlotData`)."""
-    plt = _plt()
+def _run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
+    """The figures of :func:`run_plots` as [(weight, draw)]: ``draw()`` makes one figure, saves it and
+    returns its path; ``weight`` is about what it costs (its axes times its signals), to share them out."""
     out_dir = Path(out_dir)
-    files = []
-    if "position" in spec:
-        fig, ax = plt.subplots(figsize=(5.5, 5))
+    figures = []
+
+    def path_figure():
+        fig, ax = _plt().subplots(figsize=(5.5, 5))
         p = data.sampled(spec["position"])
         if waypoints is not None:
             w = np.asarray(waypoints)
@@ -114,12 +129,10 @@ def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = 
         ax.plot(p[:, 0] * 1e3, p[:, 1] * 1e3, lw=1.0, label="platform")
         ax.set(xlabel="x [mm]", ylabel="y [mm]", title=f"End-effector path {label}", aspect="equal")
         ax.legend(fontsize=8)
-        files.append(_save(fig, out_dir / "path.png"))
-    for name, signals, ylabel, title in (
-            ("tracking.png", (spec["reference"], spec["measured"]), "theta [rad]", "Joint tracking"),
-            ("torque.png", (spec["torque"],), "tau [N*m]", "Joint torque"),
-            ("tracking_error.png", ("error",), "error [rad]", "Tracking error theta_ref - theta")):
-        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        return _save(fig, out_dir / "path.png")
+
+    def joints_figure(name, signals, ylabel, title):
+        fig, axes = _plt().subplots(3, 1, figsize=(TIME_FIGURE_WIDTH, 7), sharex=True)
         for k, signal in enumerate(signals):
             t, y = data.envelope(signal)
             for j, ax in enumerate(axes):
@@ -131,16 +144,140 @@ def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = 
             axes[0].legend(fontsize=8)
         axes[0].set_title(f"{title} {label}")
         axes[-1].set_xlabel("t [s]")
-        files.append(_save(fig, out_dir / name))
-    if "reference_acceleration" in spec:
+        return _save(fig, out_dir / name)
+
+    def jerk_figure():
         t, jerk = data.envelope("jerk")
-        fig, ax = plt.subplots(figsize=(8, 3.5))
+        fig, ax = _plt().subplots(figsize=(TIME_FIGURE_WIDTH, 3.5))
         for j in range(jerk.shape[1]):
             ax.plot(t, jerk[:, j], lw=0.8, label=f"joint {j + 1}")
         ax.set(xlabel="t [s]", ylabel="jerk [rad/s^3]", title=f"Reference jerk {label}")
         ax.legend(fontsize=8)
-        files.append(_save(fig, out_dir / "reference_jerk.png"))
-    return files
+        return _save(fig, out_dir / "reference_jerk.png")
+
+    if "position" in spec:
+        figures.append((2, path_figure))
+    for name, signals, ylabel, title in (
+            ("tracking.png", (spec["reference"], spec["measured"]), "theta [rad]", "Joint tracking"),
+            ("torque.png", (spec["torque"],), "tau [N*m]", "Joint torque"),
+            ("tracking_error.png", ("error",), "error [rad]", "Tracking error theta_ref - theta")):
+        figures.append((3 + len(signals), lambda args=(name, signals, ylabel, title): joints_figure(*args)))
+    if "reference_acceleration" in spec:
+        figures.append((2, jerk_figure))
+    return figures
+
+
+def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
+    """Path against the waypoints (Fig. 3), joint tracking (Fig. 4), torques (Fig. 5),
+    tracking error (Fig. 6) and reference jerk, from thinned data (:class:`PlotData`)."""
+    return [draw() for _, draw in _run_figures(data, spec, out_dir, waypoints, label)]
+
+
+class PlotProcess:
+    """:func:`run_plots` in a second process, started before the run: it imports matplotlib (a few
+    tenths of a second) while this process plans and steps, then draws what :meth:`run_plots` sends.
+
+    Where the system can fork, that process splits the figures with a copy of itself once the data
+    is in (this process only waits by then), so the two cores draw. A process that cannot be started
+    leaves the drawing to this one. Ctrl-C is for the run: the drawing process ignores it; it is
+    stopped when the run does not get to its plots (:meth:`close`), and leaves when its input closes
+    with nothing sent (this process gone).
+    """
+
+    def __init__(self):
+        import subprocess
+        import sys
+        import tempfile
+
+        self._err = tempfile.TemporaryFile()
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-c", "from orchestrator.plots import _plot_from_pipe; "
+                                           "_plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                          stderr=self._err)
+        except OSError:
+            self._proc = None
+
+    def run_plots(self, data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
+        """As :func:`run_plots`, drawn by the other process; waits until every file is written."""
+        import pickle
+
+        if self._proc is None:
+            return run_plots(data, spec, out_dir, waypoints, label)
+        job = pickle.dumps((data, spec, str(out_dir), waypoints, label), protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            self._proc.stdin.write(job)
+            self._proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        if self._proc.wait() != 0:
+            self._err.seek(0)
+            said = self._err.read().decode(errors="replace").strip()[-2000:]
+            raise RuntimeError(f"the process drawing the plots in {out_dir} failed: {said or self._proc.returncode}")
+        self._proc = None
+        return [Path(out_dir) / name for name in _names(spec)]
+
+    def close(self) -> None:
+        """Stop the drawing process, which has nothing to draw (the run did not get to its plots); it may
+        still be importing matplotlib, which is not worth waiting for."""
+        if self._proc is not None:
+            self._proc.kill()
+            self._proc.wait()
+            try:
+                self._proc.stdin.close()
+            except OSError:
+                pass
+            self._proc = None
+
+
+def _names(spec: dict) -> list:
+    """The files :func:`run_plots` writes for ``spec``, in order."""
+    return ((["path.png"] if "position" in spec else []) + ["tracking.png", "torque.png", "tracking_error.png"]
+            + (["reference_jerk.png"] if "reference_acceleration" in spec else []))
+
+
+def _plot_from_pipe() -> None:
+    """The drawing process's main: import matplotlib, then draw the pickled job read from stdin (none: leave)."""
+    import os
+    import pickle
+    import signal
+    import sys
+    import traceback
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _plt()
+    job = sys.stdin.buffer.read()
+    if not job:
+        return
+    figures = _run_figures(*pickle.loads(job))
+    mine, theirs = _share(figures)
+    child = os.fork() if theirs and hasattr(os, "fork") else None
+    if child is None:
+        mine = mine + theirs
+    todo = theirs if child == 0 else mine
+    try:
+        for draw in todo:
+            draw()
+    except BaseException:
+        traceback.print_exc()
+        if child == 0:
+            os._exit(1)
+        raise
+    if child == 0:
+        os._exit(0)
+    if child is not None:
+        _, status = os.waitpid(child, 0)
+        if status != 0:
+            sys.exit(1)
+
+
+def _share(figures) -> tuple:
+    """[(weight, draw)] -> (draws, draws) of about equal weight, the heaviest first."""
+    halves, weights = ([], []), [0, 0]
+    for weight, draw in sorted(figures, key=lambda f: -f[0]):
+        side = 0 if weights[0] <= weights[1] else 1
+        halves[side].append(draw)
+        weights[side] += weight
+    return halves
 
 
 def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
@@ -149,7 +286,7 @@ def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
     files = []
     for name, signal, ylabel in (("compare_error.png", "error", "error [rad]"),
                                  ("compare_torque.png", spec["torque"], "tau [N*m]")):
-        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        fig, axes = plt.subplots(3, 1, figsize=(TIME_FIGURE_WIDTH, 7), sharex=True)
         for mode, data in runs.items():
             t, y = data.envelope(signal)
             for j, ax in enumerate(axes):

@@ -123,8 +123,9 @@ def leave(code: int, hard: bool = False) -> None:
     """Exit with ``code``: normally, or, when :func:`needs_hard_exit` or ``hard``, at once after removing
     our temporary folders and flushing the standard streams, without native teardown.
 
-    The command line leaves hard after an interrupt: Ctrl-C may have landed while a module was being
-    imported, and a process left that way has been seen to kill itself with SIGINT while it finalises."""
+    The command line always leaves hard once its outputs are written: after an interrupt it must (Ctrl-C
+    may have landed while a module was being imported, and a process left that way has been seen to
+    kill itself with SIGINT while it finalises), and otherwise the teardown only costs time."""
     if not (hard or needs_hard_exit()):
         sys.exit(code)
     remove_all_folders()
