@@ -1,0 +1,72 @@
+"""`delta-cosim run` in this fresh process, timed phase by phase (benchmarks/cosim_speed.py runs it).
+
+Usage: python benchmarks/startup_probe.py OUT_DIR FMU_DIR SPAWN_TIME
+SPAWN_TIME is the parent's time.time() just before it started this process. Prints one line,
+``PHASES {json}``: seconds from the spawn to this script's first line (the interpreter), in
+importing the modules the run imports of its own (the command line, the build check, the master
+and the FMU wrapper with numpy and fmpy, the plots module without matplotlib), and in what the run calls, wrapped here around the functions it
+looks up at call time: the FMUs' freshness check (fmus.build.ensure_fmus), the recording
+set-up (orchestrator.cli.recording_observers), opening the FMU files (orchestrator.master.open_fmu),
+instantiating them (Fmu.instantiate: extraction, orchestrator.fmu._extraction, the library and
+the slave's own imports), initialisation (orchestrator.master._initialise minus those), the loop
+(the rest of orchestrator.master.run) and the outputs (metrics.json; the plots: what is left
+to wait for of the process drawing them, orchestrator.plots.PlotProcess.run_plots); ``end`` is
+the time from the spawn to the last line, before the process leaves.
+"""
+import time
+
+ENTRY = time.time()
+
+import json  # noqa: E402
+import sys  # noqa: E402
+
+T0 = time.perf_counter()
+import fmus.build  # noqa: E402
+import orchestrator.cli as cli  # noqa: E402
+import orchestrator.fmu  # noqa: E402
+import orchestrator.master  # noqa: E402
+import orchestrator.plots  # noqa: E402
+
+IMPORT = time.perf_counter() - T0
+
+
+def main(out_dir, fmu_dir, spawn):
+    spent = dict.fromkeys(("freshness", "recording_setup", "open", "instantiate", "extraction", "initialise", "run",
+                           "plots"), 0.0)
+
+    def wrap(owner, name, key):
+        inner = getattr(owner, name)
+
+        def timed(*args, **kwargs):
+            c0 = time.perf_counter()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                spent[key] += time.perf_counter() - c0
+        setattr(owner, name, timed)
+
+    for owner, name, key in ((fmus.build, "ensure_fmus", "freshness"), (cli, "recording_observers", "recording_setup"),
+                             (orchestrator.master, "open_fmu", "open"), (orchestrator.fmu.Fmu, "instantiate", "instantiate"),
+                             (orchestrator.fmu, "_extraction", "extraction"),
+                             (orchestrator.master, "_initialise", "initialise"), (orchestrator.master, "run", "run"),
+                             (orchestrator.plots.PlotProcess, "run_plots", "plots")):
+        wrap(owner, name, key)
+    c0 = time.perf_counter()
+    code = cli.main(["run", "--out", out_dir, "--fmu-dir", fmu_dir])
+    command = time.perf_counter() - c0
+    phases = {"interpreter": ENTRY - spawn, "imports": IMPORT, "freshness": spent["freshness"],
+              "recording_setup": spent["recording_setup"], "open": spent["open"],
+              "instantiate": spent["instantiate"], "extraction": spent["extraction"],
+              "initialise": spent["initialise"] - spent["instantiate"],
+              "loop": spent["run"] - spent["open"] - spent["initialise"],
+              "plots": spent["plots"],
+              "other": command - spent["freshness"] - spent["recording_setup"] - spent["run"] - spent["plots"],
+              "end": time.time() - spawn, "code": code}
+    print("PHASES " + json.dumps(phases), flush=True)
+    return code
+
+
+if __name__ == "__main__":
+    from orchestrator.process import leave
+
+    leave(main(sys.argv[1], sys.argv[2], float(sys.argv[3])), hard=True)   # as the command line leaves
