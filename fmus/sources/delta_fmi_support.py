@@ -105,12 +105,17 @@ class BlockReals:
                 slices.append((target, a, b, offset, offset + b - a))
                 offset += b - a
             hooks = list(dict.fromkeys(on_set for *_, on_set in parts if on_set is not None))
+            if len(slices) == 1 and not hooks:
+                (target, a, b, i, j), = slices
 
-            def writer(values):
-                for target, a, b, i, j in slices:
+                def writer(values):
                     target[a:b] = values[i:j]
-                for hook in hooks:
-                    hook()
+            else:
+                def writer(values):
+                    for target, a, b, i, j in slices:
+                        target[a:b] = values[i:j]
+                    for hook in hooks:
+                        hook()
             cache[key] = writer
         self.__dict__["_delta_last_write"] = (list(vrs), writer)
         writer(values)

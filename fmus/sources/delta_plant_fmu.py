@@ -92,8 +92,10 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         self._pose, self._row = pose, [*theta, *omega, *position]
 
     def do_step(self, current_time, step_size):
-        if not check_finite(self, ("tau[1]", "tau[2]", "tau[3]"), self.tau, current_time):
-            return False
+        tau = self.tau
+        total = tau[0] + tau[1] + tau[2]
+        if total - total != 0.0 and not check_finite(self, ("tau[1]", "tau[2]", "tau[3]"), tau, current_time):
+            return False        # (a finite sum means every input is finite; check_finite names the one that is not)
         try:
             theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps,
                                                 self._pose)
