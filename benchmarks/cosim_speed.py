@@ -225,7 +225,7 @@ def whole_cli(fmu_dir, repeat):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(Path(tmp) / "o"),
-                                  "--fmu-dir", fmu_dir], capture_output=True, text=True, cwd=ROOT)
+                                  "--fmu-dir", fmu_dir], capture_output=True, text=True)
             best = min(best, time.perf_counter() - t0)
         if out.returncode != 0:
             raise SystemExit(f"delta-cosim run failed:\n{out.stderr[-2000:]}")
@@ -239,7 +239,7 @@ def startup_phases(fmu_dir, repeat) -> dict:
         with tempfile.TemporaryDirectory() as tmp:
             spawn = time.time()
             out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "startup_probe.py"), str(Path(tmp) / "o"),
-                                  fmu_dir, repr(spawn)], capture_output=True, text=True, cwd=ROOT)
+                                  fmu_dir, repr(spawn)], capture_output=True, text=True)
             total = time.time() - spawn
         line = [s for s in out.stdout.splitlines() if s.startswith("PHASES ")]
         if out.returncode != 0 or not line:
@@ -281,12 +281,12 @@ def main():
               f"pythonfmu FMU (1 in, 1 out), best of 5 x {STEPS}", flush=True)
         shaped = shapes(paths, ("DeltaPlanner", "DeltaController", "DeltaPlant"), tmp)
         star = load_scenario()
-        recorded = {}
+        recorded, bares = {}, {}
         for label, plant, goal in (("default path (3 pythonfmu FMUs)", "DeltaPlant", 7.0),
                                    ("native plant (DeltaPlantNative.fmu)", "DeltaPlantNative", 3.5)):
             scenario = star.with_fmu("plant", str(paths[plant]))
             bare, recording, per_fmu, master = loop(scenario, paths, args.repeat)
-            recorded[plant] = recording
+            recorded[plant], bares[plant] = recording, bare
             print(f"{label:<36} {_f(recording / STEPS, f)} per step recording as delta-cosim run does (goal <= "
                   f"{goal:g} F; {recording / STEPS * 1e6:.1f} us, {recording:.2f} s, real-time factor "
                   f"{STEPS * H / recording:.1f}x); bare {_f(bare / STEPS, f)} ({bare:.2f} s)", flush=True)
@@ -309,12 +309,14 @@ def main():
     print(f"{'whole delta-cosim run (fresh process)':<36} {whole:5.2f} s = {whole / f:,.0f} F; minus its loop "
           f"(the recording figure above): start-up and outputs {rest:.2f} s = {rest / f:,.0f} F (goal <= 60,000 F)")
     phases = startup_phases(fmu_dir, args.repeat)
-    parts = [("interpreter", "interpreter start"), ("imports", "import orchestrator.cli"),
+    parts = [("interpreter", "interpreter start"), ("imports", "imports (command line, build check, master with "
+                                                                "numpy and fmpy)"),
              ("freshness", "FMUs' freshness check"), ("recording_setup", "recording set-up (planner settings, "
                                                                           "observers)"),
              ("open", "FMU files read"), ("instantiate", "FMUs instantiated (their imports)"),
              ("extraction", "of which extraction"), ("initialise", "initialisation (the plan)"),
-             ("loop", "loop"), ("plots", "5 PNGs"), ("other", "scenario, metrics.json, summary"), ("exit", "exit")]
+             ("loop", "loop"), ("plots", "5 PNGs (what is left to wait for after the loop)"),
+             ("other", "scenario, metrics.json, summary"), ("exit", "exit")]
     print(f"    fresh process, best of {args.repeat} per phase: "
           + ", ".join(f"{text} {phases[key] * 1e3:.0f} ms = {phases[key] / f:,.0f} F" for key, text in parts)
           + f"; total {phases['total']:.2f} s")
@@ -326,8 +328,9 @@ def main():
         print("libcosim: libcosimpy is not installed")
     else:
         whole, stepping = peer
-        print(f"{'libcosim, the same three FMUs':<36} {_f(stepping / STEPS, f)} per step ({stepping:.2f} s), "
-              f"{stepping / recorded['DeltaPlant']:.1f}x our default loop recording; whole process {whole:.2f} s")
+        print(f"{'libcosim, the same three FMUs':<36} {_f(stepping / STEPS, f)} per step ({stepping:.2f} s): "
+              f"{stepping / bares['DeltaPlant']:.1f}x our default loop bare, {stepping / recorded['DeltaPlant']:.1f}x "
+              f"recording; whole process {whole:.2f} s")
 
 
 if __name__ == "__main__":

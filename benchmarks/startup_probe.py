@@ -1,17 +1,22 @@
 """`delta-cosim run` in this fresh process, timed phase by phase (benchmarks/cosim_speed.py runs it).
 
 Usage: python benchmarks/startup_probe.py OUT_DIR FMU_DIR SPAWN_TIME
+
 SPAWN_TIME is the parent's time.time() just before it started this process. Prints one line,
-``PHASES {json}``: seconds from the spawn to this script's first line (the interpreter), in
-importing the modules the run imports of its own (the command line, the build check, the master
-and the FMU wrapper with numpy and fmpy, the plots module without matplotlib), and in what the run calls, wrapped here around the functions it
-looks up at call time: the FMUs' freshness check (fmus.build.ensure_fmus), the recording
-set-up (orchestrator.cli.recording_observers), opening the FMU files (orchestrator.master.open_fmu),
-instantiating them (Fmu.instantiate: extraction, orchestrator.fmu._extraction, the library and
-the slave's own imports), initialisation (orchestrator.master._initialise minus those), the loop
-(the rest of orchestrator.master.run) and the outputs (metrics.json; the plots: what is left
-to wait for of the process drawing them, orchestrator.plots.PlotProcess.run_plots); ``end`` is
-the time from the spawn to the last line, before the process leaves.
+``PHASES {json}``, in seconds:
+
+- ``interpreter``: from the spawn to this script's first line;
+- ``imports``: the modules the run imports of its own (the command line, the build check, the
+  master and the FMU wrapper with numpy and fmpy, the plots module without matplotlib);
+- then what the run calls, wrapped here around the functions it looks up at call time: the
+  FMUs' freshness check (fmus.build.ensure_fmus), the recording set-up
+  (orchestrator.cli.recording_observers), opening the FMU files (orchestrator.master.open_fmu),
+  instantiating them (Fmu.instantiate: the extraction, orchestrator.fmu._extraction, the library
+  and the slave's own imports), initialisation (orchestrator.master._initialise minus those),
+  the loop (the rest of orchestrator.master.run), the plots (what is left to wait for of the
+  process drawing them, orchestrator.plots.PlotProcess.run_plots, or drawing them here where
+  there is no such process) and the rest of the command (scenario, metrics.json, summary);
+- ``end``: from the spawn to the last line, before the process leaves (as the command line does).
 """
 import time
 
@@ -45,11 +50,13 @@ def main(out_dir, fmu_dir, spawn):
                 spent[key] += time.perf_counter() - c0
         setattr(owner, name, timed)
 
+    # the plots: drawn by a second process (PlotProcess.run_plots waits for it), or here (run_plots)
+    plots = getattr(orchestrator.plots, "PlotProcess", orchestrator.plots)
     for owner, name, key in ((fmus.build, "ensure_fmus", "freshness"), (cli, "recording_observers", "recording_setup"),
                              (orchestrator.master, "open_fmu", "open"), (orchestrator.fmu.Fmu, "instantiate", "instantiate"),
                              (orchestrator.fmu, "_extraction", "extraction"),
                              (orchestrator.master, "_initialise", "initialise"), (orchestrator.master, "run", "run"),
-                             (orchestrator.plots.PlotProcess, "run_plots", "plots")):
+                             (plots, "run_plots", "plots")):
         wrap(owner, name, key)
     c0 = time.perf_counter()
     code = cli.main(["run", "--out", out_dir, "--fmu-dir", fmu_dir])
