@@ -145,13 +145,17 @@ class ReferenceGrid:
         chunk = self._chunks.get(k // self.CHUNK)
         if chunk is None:
             chunk = self._make(k // self.CHUNK)
-        return chunk[k % self.CHUNK]
+        flat, finite = chunk
+        i = k % self.CHUNK
+        return flat[15 * i:15 * i + 15] if finite[i] else None
 
-    def _make(self, c: int) -> list:
+    def _make(self, c: int) -> tuple:
+        """(the chunk's rows as one flat list, whether each row is finite). One list, not one per row:
+        a row is sliced out when asked for, and freed with the next, so the chunks add no objects for
+        the cyclic garbage collector to go through while the run goes."""
         k = np.arange(c * self.CHUNK, (c + 1) * self.CHUNK, dtype=float)
         sampled = self.reference.sample((self.start + k * self.step) + self.step)
-        finite = np.isfinite(sampled).all(axis=1).tolist()
-        chunk = [row if ok else None for row, ok in zip(sampled.tolist(), finite)]
+        chunk = (sampled.ravel().tolist(), np.isfinite(sampled).all(axis=1).tolist())
         if len(self._chunks) >= self.KEEP:
             del self._chunks[next(iter(self._chunks))]
         self._chunks[c] = chunk

@@ -164,11 +164,6 @@ class MemoryObserver:
         return np.concatenate(self._t), np.concatenate(self._rows)
 
 
-def csv_lines(t, rows) -> str:
-    """Rows as CSV text: time, then the values, each float in its shortest round-trip repr."""
-    return "".join(",".join(map(repr, [ti] + row)) + "\n" for ti, row in zip(t.tolist(), rows.tolist()))
-
-
 class CsvWriter:
     """Streams rows to a CSV file: ``time`` then one column per signal, floats in shortest repr.
 
@@ -176,10 +171,10 @@ class CsvWriter:
     at the end or on a failure, the last row produced if it was not written yet.
 
     Formatting floats as text costs about 12 us a row of 28 signals, a third of a step
-    of the whole co-simulation, so a second process (:func:`_write_from_pipe`) formats
-    and writes, fed the raw float64 rows through a pipe, and the run goes on meanwhile
-    on the other core. It ignores Ctrl-C and writes everything it was sent, also when
-    this process dies.
+    of the whole co-simulation, so a second process (:mod:`orchestrator.csv_pipe`, which
+    imports nothing but the standard library and so starts at once) formats and writes, fed
+    the raw float64 rows through a pipe, and the run goes on meanwhile on the other core.
+    It ignores Ctrl-C and writes everything it was sent, also when this process dies.
     """
 
     def __init__(self, path, every: int = 1):
@@ -192,8 +187,8 @@ class CsvWriter:
         import sys
 
         self._err = tempfile.TemporaryFile()
-        self._proc = subprocess.Popen([sys.executable, "-c", "from orchestrator.recording import _write_from_pipe; "
-                                       "_write_from_pipe()", str(self.path)], stdin=subprocess.PIPE,
+        self._proc = subprocess.Popen([sys.executable, "-c", "from orchestrator.csv_pipe import main; main()",
+                                       str(self.path)], stdin=subprocess.PIPE,
                                       stdout=subprocess.DEVNULL, stderr=self._err)
         try:        # a pipe that holds a whole chunk: the run does not wait while the writer formats
             import fcntl
@@ -230,33 +225,3 @@ class CsvWriter:
             self._proc.stdin.close()
             if self._proc.wait() != 0:
                 raise RuntimeError(f"the process writing {self.path} failed: {self._errors()}")
-
-
-def _write_from_pipe() -> None:
-    """The background writer's main: messages from stdin (8-byte length, then the bytes: first the
-    header text, then blocks of rows x columns float64) to CSV text in the file named on the command line."""
-    import signal
-    import sys
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)      # Ctrl-C is for the run; this writes what it gets
-    source = sys.stdin.buffer
-
-    def message():
-        size = source.read(8)
-        if len(size) < 8:
-            return None
-        data = source.read(struct.unpack("<q", size)[0])
-        return data
-
-    with open(sys.argv[1], "w", newline="\n") as out:
-        header = message()
-        if header is None:
-            return
-        out.write(header.decode())
-        while (data := message()) is not None:
-            rows, cols = struct.unpack("<qq", data[:16])
-            if len(data) != 16 + 8 * rows * cols:
-                break                                   # the sender died in the middle of a block
-            block = np.frombuffer(data[16:], dtype="<f8").reshape(rows, cols)
-            out.write(csv_lines(block[:, 0], block[:, 1:]))
-            out.flush()
