@@ -127,8 +127,8 @@ class JointPlan:
         the same floats, time by time.
 
         Every float operation is the one :meth:`evaluate` makes for that time, on whole arrays: the
-        interval by the same comparisons, the powers of dt as the same products (``**`` on Python
-        floats, not numpy's power, which may be vectorised differently), and the products with the
+        interval by the same comparisons, the powers of dt as the same Python float powers (``pow`` on
+        each float, not numpy's power, which may be vectorised differently), and the products with the
         interval's coefficients by numpy's matmul of each time's powers, which goes to BLAS as the
         same vector-matrix product as evaluate's (a summation numpy's elementwise operations could
         not reproduce; tests/components/test_planners.py checks the equality).
