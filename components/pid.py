@@ -104,7 +104,7 @@ def pid_sampler(gains: PIDGains):
 
     The paper's PID (no derivative filter, no torque limit, what the controller FMU runs every
     sample) is written out joint by joint: the same float operations in the same order as
-    pid_step's, for the same floats (tests/components/test_pid_analysis.py). Any other gains go
+    pid_step's, for the same floats (tests/components/test_fast_paths.py). Any other gains go
     through pid_step itself.
     """
     if gains.derivative_filter > 0.0 or gains.torque_limit != math.inf:
