@@ -23,13 +23,18 @@ class Progress:
         self.label, self.stream = label, stream or sys.stderr
         self.every = 1 if self.stream.isatty() else 10
         self.shown = -1
+        self.next = 0           # the first step that can show something new (the master calls every step)
         self.t0 = time.perf_counter()
 
     def __call__(self, k: int, n: int):
+        if k < self.next and k != n:
+            return
         pct = 100 * k // max(n, 1)
         if pct // self.every == self.shown // self.every and k != n:
             return
         self.shown = pct
+        # the next step whose percentage reaches the next multiple of `every`: ceil(that * n / 100)
+        self.next = -(-(pct // self.every + 1) * self.every * max(n, 1) // 100)
         bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
         line = f"{self.label} [{bar}] {pct:3d}% step {k}/{n} {time.perf_counter() - self.t0:5.1f} s"
         if self.every == 1:
@@ -135,14 +140,26 @@ def recording_observers(scenario, csv_path: Path, every: int = 1):
     return observers, mode, waypoints
 
 
-def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None):
+def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None,
+             plotter=None):
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
 
-    ``realtime``: a real-time factor to pace the run at (None: as fast as it goes)."""
+    ``realtime``: a real-time factor to pace the run at (None: as fast as it goes). ``plotter``: the
+    :class:`~orchestrator.plots.PlotProcess` that draws the plots (started here when not given; the
+    sooner it starts, the more of its matplotlib import the run hides)."""
+    from .plots import PlotProcess
+
+    plotter = plotter or (PlotProcess() if plots and scenario.metrics else None)
+    try:
+        return _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots)
+    finally:
+        if plotter is not None:
+            plotter.close()
+
+
+def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots=True):
     from .master import run
     from .realtime import Pacer
-
-    from .plots import outputs_plot, run_plots
 
     every = _every(scenario, output_interval)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -164,9 +181,11 @@ def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, p
     if pacer is not None:
         summary["realtime"] = pacer.report()
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
-    if plots and scenario.metrics:
-        run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
-    elif plots:
+    if plotter is not None:
+        plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
+    elif plots and not scenario.metrics:       # a run that only records: its outputs, one panel per FMU
+        from .plots import outputs_plot
+
         outputs_plot(plot_data, out_dir, f"({Path(scenario.source).name})")
     return summary, plot_data
 
@@ -217,15 +236,21 @@ def cmd_build(args):
 
 
 def cmd_run(args):
-    scenario = _prepare(args, args.mode)
-    paths = _fmu_paths(args.fmu_dir, scenario)
-    out = Path(args.out)
-    if args.realtime_factor is not None and not args.realtime:
-        raise ScenarioError("--realtime-factor needs --realtime")
-    factor = (1.0 if args.realtime_factor is None else args.realtime_factor) if args.realtime else None
-    if factor is not None and not factor > 0.0:
-        raise ScenarioError(f"--realtime-factor {factor!r} must be a number > 0")
-    metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval, realtime=factor)
+    from .plots import PlotProcess
+
+    plotter = PlotProcess()     # first: it imports matplotlib on the other core while this one prepares the run
+    try:
+        scenario = _prepare(args, args.mode)
+        paths = _fmu_paths(args.fmu_dir, scenario)
+        out = Path(args.out)
+        if args.realtime_factor is not None and not args.realtime:
+            raise ScenarioError("--realtime-factor needs --realtime")
+        factor = (1.0 if args.realtime_factor is None else args.realtime_factor) if args.realtime else None
+        if factor is not None and not factor > 0.0:
+            raise ScenarioError(f"--realtime-factor {factor!r} must be a number > 0")
+        metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval, realtime=factor, plotter=plotter)
+    finally:
+        plotter.close()
     print(_summary(metrics, out))
 
 
@@ -588,9 +613,11 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """Console-script entry: run, then leave (:func:`orchestrator.process.leave`; hard after an interrupt)."""
-    code = main()
-    leave(code, hard=code == 130)
+    """Console-script entry: run, then leave hard (:func:`orchestrator.process.leave`): every output is
+    written and closed by then, and the interpreter's teardown (a few tenths of a second with numpy,
+    scipy and the FMUs loaded) does nothing a finished command needs. After an interrupt it must not
+    run at all (leave says why)."""
+    leave(main(), hard=True)
 
 
 if __name__ == "__main__":

@@ -169,18 +169,20 @@ def _check_fmi_version(path: Path) -> None:
                                  f"{' and '.join(FMI_VERSIONS)} FMUs")
 
 
-def _extract(path: Path) -> str:
-    """Extract the FMU (its members checked by :func:`read_fmu_file`) into a new temporary folder, member by
-    member: one that cannot be extracted (a CRC error, garbled data, a full disk) is FmuFileError naming it,
-    and the folder is removed."""
-    folder = temporary_folder(f"{path.stem}_")
+def _extract(path, unzipdir=None) -> str:
+    """Extract the FMU (its members checked by :func:`read_fmu_file`) into ``unzipdir``, else a new temporary
+    folder, member by member: one that cannot be extracted (a CRC error, garbled data, a full disk) is
+    FmuFileError naming it, and a temporary folder is removed."""
+    path = Path(path)
+    folder = unzipdir or temporary_folder(f"{path.stem}_")
     member = None
     try:
         with zipfile.ZipFile(path) as z:
             for member in z.infolist():
                 z.extract(member, folder)
     except Exception as exc:
-        remove_folder(folder)
+        if unzipdir is None:
+            remove_folder(folder)
         what = f"archive member {member.filename!r}" if member is not None else "the archive"
         raise FmuFileError(path, f"{what} cannot be extracted: {_said(exc)}") from None
     return folder
@@ -190,13 +192,18 @@ _SHARED = {}
 
 
 def _extraction(path: Path, policy) -> tuple:
-    """(folder, owned): a shared extraction per file and content, or a new one owned by the caller."""
+    """(folder, owned): a shared extraction per file and content, or a new one owned by the caller.
+
+    A shared one is reused across runs from our cache folder, keyed by the file's SHA-256
+    (:func:`orchestrator.cache.extraction`; a temporary one when there is no usable cache)."""
     if not policy.share_extraction:
         return _extract(path), True
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     if key not in _SHARED:
-        _SHARED[key] = _extract(path)
+        from . import cache
+
+        _SHARED[key] = cache.extraction(path, _extract) or _extract(path)
     return _SHARED[key], False
 
 
