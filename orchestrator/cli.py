@@ -181,7 +181,7 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     if pacer is not None:
         summary["realtime"] = pacer.report()
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
-    if plotter is not None:
+    if plotter is not None and scenario.metrics:
         plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
     elif plots and not scenario.metrics:       # a run that only records: its outputs, one panel per FMU
         from .plots import outputs_plot
