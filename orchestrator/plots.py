@@ -18,8 +18,11 @@ def _plt():
 
 
 DPI = 110
-LEFT, RIGHT, BOTTOM, TOP = 0.9, 0.2, 0.6, 0.4
-"""Margins of every figure, in inches: fixed (tight_layout costs a third of each figure's rendering time)."""
+LEFT, RIGHT, BOTTOM, TOP = 1.2, 0.2, 0.6, 0.4
+"""Margins of every figure, in inches: fixed (tight_layout costs a third of each figure's rendering time),
+wide enough on the left for a two-line y label and negative tick labels (tests/orchestrator/test_figures.py)."""
+MRAD = 1e3
+"""mrad per rad: tracking errors are drawn in mrad, the unit the tables use."""
 TIME_FIGURE_WIDTH = 8.0
 """Width (in) of the figures over time (tracking, torque, error, jerk)."""
 TIME_AXES_PIXELS = round((TIME_FIGURE_WIDTH - LEFT - RIGHT) * DPI)
@@ -30,6 +33,7 @@ def _layout(fig):
     width, height = fig.get_size_inches()
     fig.subplots_adjust(left=LEFT / width, right=1 - RIGHT / width, bottom=BOTTOM / height, top=1 - TOP / height,
                         hspace=0.15)
+    fig.align_ylabels()
 
 
 def _save(fig, path):
@@ -139,6 +143,7 @@ def _run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str
         fig, axes = _plt().subplots(3, 1, figsize=(TIME_FIGURE_WIDTH, 7), sharex=True)
         for k, signal in enumerate(signals):
             t, y = data.envelope(signal)
+            y = y * MRAD if signal == "error" else y
             for j, ax in enumerate(axes):
                 ax.plot(t, y[:, j], lw=0.9, label=["reference", "measured"][k] if len(signals) > 1 else None)
         for j, ax in enumerate(axes):
@@ -164,7 +169,7 @@ def _run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str
     for name, signals, ylabel, title in (
             ("tracking.png", (spec["reference"], spec["measured"]), "theta [rad]", "Joint tracking"),
             ("torque.png", (spec["torque"],), "tau [N*m]", "Joint torque"),
-            ("tracking_error.png", ("error",), "error [rad]", "Tracking error theta_ref - theta")):
+            ("tracking_error.png", ("error",), "error [mrad]", "Tracking error theta_ref - theta")):
         figures.append((3 + len(signals), lambda args=(name, signals, ylabel, title): joints_figure(*args)))
     if "reference_acceleration" in spec:
         figures.append((2, jerk_figure))
@@ -290,7 +295,8 @@ def outputs_plot(data: PlotData, out_dir, label: str = "") -> Path:
     plt = _plt()
     groups = {}
     for name in data.names:
-        groups.setdefault(name.split(".", 1)[0], []).append(name)
+        if "." in name:          # recorded outputs, not the signals the plot data derives (error, jerk)
+            groups.setdefault(name.split(".", 1)[0], []).append(name)
     fig, axes = plt.subplots(max(len(groups), 1), 1, figsize=(8, 2.2 + 2.0 * len(groups)), sharex=True,
                              squeeze=False)
     for ax, (instance, names) in zip(axes[:, 0], groups.items()):
@@ -313,11 +319,12 @@ def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
     """Overlay of the methods' tracking error and torque per joint ({mode: PlotData})."""
     plt = _plt()
     files = []
-    for name, signal, ylabel in (("compare_error.png", "error", "error [rad]"),
+    for name, signal, ylabel in (("compare_error.png", "error", "error [mrad]"),
                                  ("compare_torque.png", spec["torque"], "tau [N*m]")):
         fig, axes = plt.subplots(3, 1, figsize=(TIME_FIGURE_WIDTH, 7), sharex=True)
         for mode, data in runs.items():
             t, y = data.envelope(signal)
+            y = y * MRAD if signal == "error" else y
             for j, ax in enumerate(axes):
                 ax.plot(t, y[:, j], lw=0.8, label=mode)
                 ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
