@@ -125,7 +125,7 @@ class _Member:
     ratio: int                   #: its step in master steps
     sources: dict                #: fed input -> row position of its source, a _Transformed one, or (table, column)
                                  #: of an input file
-    read_all: object = None      #: set once instantiated: () -> every output
+    read_all: object = None      #: set once instantiated: (t s) -> every output, each Real checked finite
 
     @property
     def end(self) -> int:

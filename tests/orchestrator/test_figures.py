@@ -1,8 +1,6 @@
 """Every figure the command line writes is laid out so that no text is cut: each title, label, tick
 label and legend entry lies inside the figure (the y labels of joints 1 and 3, with negative tick
 labels beside them, used to stick out at the left edge). Real figures of a real short run."""
-import matplotlib
-import matplotlib.text
 import pytest
 
 from orchestrator import plots
