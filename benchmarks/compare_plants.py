@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from fmus.build import ensure_fmus
-from orchestrator.master import run
-from orchestrator.metrics import MetricsObserver
-from orchestrator.plots import _plt, _save
-from orchestrator.process import leave
-from orchestrator.recording import MemoryObserver
-from orchestrator.scenario import parse_scenario
+from orchestrator.cosim.master import run
+from orchestrator.outputs.metrics import MetricsObserver
+from orchestrator.outputs.plots import pyplot, save_figure
+from orchestrator.common.process import leave
+from orchestrator.cosim.recording import MemoryObserver
+from orchestrator.system.scenario import parse_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "orchestrator" / "scenarios" / "star_multibody.toml"
@@ -85,7 +85,7 @@ def main():
 
 
 def plots(results):
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for (plant, ff), style in ((("lumped", "hold"), "C0-"), (("multibody", "hold"), "C1-"),
                                (("lumped", "inverse_dynamics"), "C2-"), (("multibody", "inverse_dynamics"), "C3-")):
@@ -97,7 +97,7 @@ def plots(results):
     axes[0].legend(fontsize=7, ncol=2)
     axes[0].set_title("Tracking error on the lumped and the multibody plant (combined mode, PID at 1 ms)")
     axes[-1].set_xlabel("t [s]")
-    print(f"wrote {_save(fig, ROOT / 'docs' / 'img' / 'plants_error.png')}")
+    print(f"wrote {save_figure(fig, ROOT / 'docs' / 'img' / 'plants_error.png')}")
     fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
     for mode, color in (("cartesian", "C0"), ("combined", "C1")):
         t, _, lumped = results["lumped", mode, "hold"][1]
@@ -109,7 +109,7 @@ def plots(results):
     axes[0].legend(fontsize=8)
     axes[0].set_title("Torque on the lumped minus on the multibody plant, same reference (feedforward hold)", fontsize=10)
     axes[-1].set_xlabel("t [s]")
-    print(f"wrote {_save(fig, ROOT / 'docs' / 'img' / 'plants_torque.png')}")
+    print(f"wrote {save_figure(fig, ROOT / 'docs' / 'img' / 'plants_torque.png')}")
 
 
 if __name__ == "__main__":

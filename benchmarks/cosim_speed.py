@@ -10,7 +10,7 @@ seconds. Prints, on this machine:
   (DeltaPlantNative.fmu), in F per step, the best of ``--repeat`` runs: recording as
   `delta-cosim run` does (results.csv formatted in a second process, the metrics and the plot
   data on the fly), and bare (nothing recorded); then the time per step in each FMU's calls (a
-  wrapper around the master's calls, orchestrator.timing, which adds a little of its own) and in
+  wrapper around the master's calls, orchestrator.cosim.timing, which adds a little of its own) and in
   the master itself; then the floor: the same loop on do-nothing pythonfmu FMUs of the same
   shapes (names, causalities, dependencies; get returns a stored list), what the FMI calls and
   the master cost without any model;
@@ -39,10 +39,10 @@ from components.closed_loop import simulate
 from components.pid import PIDGains
 from components.planner import PlannerSettings
 from fmus.build import ensure_fmus
-from orchestrator.master import run
-from orchestrator.process import leave
-from orchestrator.scenario import load_scenario
-from orchestrator.timing import Timer
+from orchestrator.cosim.master import run
+from orchestrator.common.process import leave
+from orchestrator.system.scenario import load_scenario
+from orchestrator.cosim.timing import Timer
 
 ROOT = Path(__file__).resolve().parent.parent
 STEPS, H = 20000, 5e-4
@@ -154,7 +154,7 @@ def unit_f(tmp: str) -> float:
 
 def loop(scenario, paths, repeat):
     """(best bare wall s, best recording wall s, per-FMU s/step, master s/step) of the co-simulation loop."""
-    from orchestrator.cli import recording_observers
+    from orchestrator.tools.run_folder import recording_observers
 
     bare = recording = float("inf")
     with tempfile.TemporaryDirectory() as tmp:

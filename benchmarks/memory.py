@@ -15,18 +15,19 @@ import time
 CHILD = r"""
 import json, resource, sys
 import orchestrator.cli as cli
+import orchestrator.tools.run_folder as run_folder
 samples = []
-class Sampling(cli.Progress):
+class Sampling(run_folder.Progress):
     def __call__(self, k, n):
         super().__call__(k, n)
         if k % max(1, n // 20) == 0:
             with open("/proc/self/status") as fh:
                 samples.append((k, next(int(l.split()[1]) for l in fh if l.startswith("VmRSS:"))))
-cli.Progress = Sampling
+run_folder.Progress = Sampling
 code = cli.main(sys.argv[1:])
 print("RESULT " + json.dumps({"code": code, "samples": samples,
                               "peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}), flush=True)
-from orchestrator.process import leave
+from orchestrator.common.process import leave
 leave(code)
 """
 

@@ -10,11 +10,11 @@ SPAWN_TIME is the parent's time.time() just before it started this process. Prin
   master and the FMU wrapper with numpy and fmpy, the plots module without matplotlib);
 - then what the run calls, wrapped here around the functions it looks up at call time: the
   FMUs' freshness check (fmus.build.ensure_fmus), the recording set-up
-  (orchestrator.cli.recording_observers), opening the FMU files (orchestrator.master.open_fmu),
-  instantiating them (Fmu.instantiate: the extraction, orchestrator.fmu._extraction, the library
-  and the slave's own imports), initialisation (orchestrator.master._initialise minus those),
-  the loop (the rest of orchestrator.master.run), the plots (what is left to wait for of the
-  process drawing them, orchestrator.plots.PlotProcess.run_plots, or drawing them here where
+  (orchestrator.tools.run_folder.recording_observers), opening the FMU files (orchestrator.cosim.master.open_fmu),
+  instantiating them (Fmu.instantiate: the extraction, orchestrator.fmi.fmu._extraction, the library
+  and the slave's own imports), initialisation (orchestrator.cosim.master._initialise minus those),
+  the loop (the rest of orchestrator.cosim.master.run), the plots (what is left to wait for of the
+  process drawing them, orchestrator.outputs.plots.PlotProcess.run_plots, or drawing them here where
   there is no such process) and the rest of the command (scenario, metrics.json, summary);
 - ``end``: from the spawn to the last line, before the process leaves (as the command line does).
 """
@@ -28,9 +28,10 @@ import sys  # noqa: E402
 T0 = time.perf_counter()
 import fmus.build  # noqa: E402
 import orchestrator.cli as cli  # noqa: E402
-import orchestrator.fmu  # noqa: E402
-import orchestrator.master  # noqa: E402
-import orchestrator.plots  # noqa: E402
+import orchestrator.tools.run_folder as run_folder  # noqa: E402
+import orchestrator.fmi.fmu  # noqa: E402
+import orchestrator.cosim.master  # noqa: E402
+import orchestrator.outputs.plots  # noqa: E402
 
 IMPORT = time.perf_counter() - T0
 
@@ -51,11 +52,11 @@ def main(out_dir, fmu_dir, spawn):
         setattr(owner, name, timed)
 
     # the plots: drawn by a second process (PlotProcess.run_plots waits for it), or here (run_plots)
-    plots = getattr(orchestrator.plots, "PlotProcess", orchestrator.plots)
-    for owner, name, key in ((fmus.build, "ensure_fmus", "freshness"), (cli, "recording_observers", "recording_setup"),
-                             (orchestrator.master, "open_fmu", "open"), (orchestrator.fmu.Fmu, "instantiate", "instantiate"),
-                             (orchestrator.fmu, "_extraction", "extraction"),
-                             (orchestrator.master, "_initialise", "initialise"), (orchestrator.master, "run", "run"),
+    plots = getattr(orchestrator.outputs.plots, "PlotProcess", orchestrator.outputs.plots)
+    for owner, name, key in ((fmus.build, "ensure_fmus", "freshness"), (run_folder, "recording_observers", "recording_setup"),
+                             (orchestrator.cosim.master, "open_fmu", "open"), (orchestrator.fmi.fmu.Fmu, "instantiate", "instantiate"),
+                             (orchestrator.fmi.fmu, "_extraction", "extraction"),
+                             (orchestrator.cosim.master, "_initialise", "initialise"), (orchestrator.cosim.master, "run", "run"),
                              (plots, "run_plots", "plots")):
         wrap(owner, name, key)
     c0 = time.perf_counter()
@@ -74,6 +75,6 @@ def main(out_dir, fmu_dir, spawn):
 
 
 if __name__ == "__main__":
-    from orchestrator.process import leave
+    from orchestrator.common.process import leave
 
     leave(main(sys.argv[1], sys.argv[2], float(sys.argv[3])), hard=True)   # as the command line leaves

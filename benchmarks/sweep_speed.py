@@ -1,14 +1,14 @@
 """Speed of a sweep on Dask: N runs on W local workers against the same N runs one after another.
 
 Each run is the paper's star (10 s simulated at 0.5 ms) in its own process, exactly as the sweep runs it
-(orchestrator.sweep.run_task: FMU bytes and scenario written to a temporary folder, `python -m
-orchestrator.sweep` started and waited for). The grid: planner.mode x 2, planner.speed x 4, plant.payload x 2.
+(orchestrator.tools.sweep.run_task: FMU bytes and scenario written to a temporary folder, `python -m
+orchestrator.tools.sweep` started and waited for). The grid: planner.mode x 2, planner.speed x 4, plant.payload x 2.
 
 Measured with time.perf_counter, wall clock:
   one after another: the N run_task calls in this process, in run order, no Dask at all;
-  on Dask:           orchestrator.sweep.run_sweep, all of it: LocalCluster start, scattering the FMUs,
+  on Dask:           orchestrator.tools.sweep.run_sweep, all of it: LocalCluster start, scattering the FMUs,
                      the runs, sweep.csv rewritten after each run, the plot, the cluster's shutdown.
-Both start after the FMUs are built and the spec is checked (orchestrator.sweep.prepare, timed apart).
+Both start after the FMUs are built and the spec is checked (orchestrator.tools.sweep.prepare, timed apart).
 Also the CPU seconds the runs' processes used (getrusage of the children): with the same CPU seconds, a
 worse ratio means the machine was busy with other work (its load average at the start of each pass is
 printed). --repeat K alternates the passes (seq, dask, dask, seq, ...) and compares the mean wall times.
@@ -22,8 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestrator.process import leave
-from orchestrator.sweep import SweepSpec, prepare, run_sweep, run_task
+from orchestrator.common.process import leave
+from orchestrator.tools.sweep import SweepSpec, prepare, run_sweep, run_task
 
 SPEC = """
 stop_time = {stop}

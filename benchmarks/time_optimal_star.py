@@ -91,9 +91,9 @@ def main():
 def cosimulate(args, cycle):
     """The time-optimal star through the co-simulation: the planner FMU plans it itself."""
     from fmus.build import ensure_fmus
-    from orchestrator.master import run
-    from orchestrator.metrics import compute_metrics
-    from orchestrator.scenario import load_scenario
+    from orchestrator.cosim.master import run
+    from orchestrator.outputs.metrics import compute_metrics
+    from orchestrator.system.scenario import load_scenario
 
     limits = {f"{name}[{j}]": value for name, value in (("max_velocity", args.velocity),
                                                         ("max_acceleration", args.acceleration),

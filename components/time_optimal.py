@@ -181,7 +181,7 @@ def _stage_table(grid, sdot):
     return (x[1:] - x[:-1]) / (2.0 * ds), 2.0 * ds / (sdot[:-1] + sdot[1:])
 
 
-class _Path:
+class PathGeometry:
     """The spline theta(s) as toppra's geometric path (duck-typed AbstractGeometricPath)."""
 
     dof = 3
@@ -204,7 +204,7 @@ class _Path:
         return self(ss, 2)
 
 
-def _torque_constraint(params: RobotParameters, tau_max, interpolation):
+def torque_constraint(params: RobotParameters, tau_max, interpolation):
     """toppra's JointTorqueConstraint, its coefficients computed for all grid points at once.
 
     Same coefficients as the stock class with inv_dyn = dynamics.inverse_dynamics
@@ -251,8 +251,8 @@ def _solve(params, path, grid, limits: JointLimits):
     constraints = [tc.JointVelocityConstraint(np.stack([-vel, vel], axis=1)),
                    tc.JointAccelerationConstraint(np.stack([-acc, acc], axis=1), discretization_scheme=interp)]
     if any(math.isfinite(t) for t in limits.max_torque):
-        constraints.append(_torque_constraint(params, limits.max_torque, interpolation=True))
-    algorithm = ta.TOPPRA(constraints, _Path(path), gridpoints=grid, solver_wrapper="seidel",
+        constraints.append(torque_constraint(params, limits.max_torque, interpolation=True))
+    algorithm = ta.TOPPRA(constraints, PathGeometry(path), gridpoints=grid, solver_wrapper="seidel",
                           parametrizer="ParametrizeConstAccel")
     algorithm.compute_parameterization(0.0, 0.0)
     data = algorithm.problem_data

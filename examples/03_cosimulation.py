@@ -8,9 +8,9 @@ import sys
 import numpy as np
 
 from fmus.build import ensure_fmus
-from orchestrator.master import run
-from orchestrator.process import leave
-from orchestrator.scenario import load_scenario
+from orchestrator.cosim.master import run
+from orchestrator.common.process import leave
+from orchestrator.system.scenario import load_scenario
 
 
 def main(stop_time: float = 10.0, fmu_dir="build/fmus"):

@@ -110,10 +110,10 @@ def _helpers() -> set:
     return {p.stem for p in SOURCES.glob("*.py")} - {Path(s).stem for s in SCRIPTS.values()}
 
 
-_IMPORTS = {}
+IMPORTS = {}
 """(path, helper module names, source text) -> what :func:`_imports` found: the FMUs share most of their
 files, and the freshness check of every run reads them; each text is parsed once a process, and once at
-all while it does not change (:func:`_known_imports`)."""
+all while it does not change (:func:`known_imports`)."""
 
 
 def _cache_file() -> Path:
@@ -125,7 +125,7 @@ def _cache_file() -> Path:
 
 
 @functools.lru_cache(maxsize=1)
-def _known_imports() -> dict:
+def known_imports() -> dict:
     """{key of a source text: [components modules, helper modules]} as kept by earlier processes."""
     try:
         known = json.loads(_cache_file().read_text())
@@ -135,7 +135,7 @@ def _known_imports() -> dict:
 
 
 def _remember_imports(key: str, found) -> None:
-    known = _known_imports()
+    known = known_imports()
     known[key] = [sorted(found[0]), sorted(found[1])]
     path = _cache_file()
     try:
@@ -164,15 +164,15 @@ def _imports(path: Path, helpers=None) -> tuple:
     """(components modules, helper modules) that the file at ``path`` imports."""
     helpers = frozenset(_helpers() if helpers is None else helpers)
     key = (path, helpers, path.read_text())
-    if key not in _IMPORTS:
+    if key not in IMPORTS:
         in_components = path.parent == COMPONENTS
         stored = hashlib.sha256(repr((in_components, sorted(helpers), key[2])).encode()).hexdigest()
-        found = _known_imports().get(stored)
+        found = known_imports().get(stored)
         if found is None:
             found = _parse_imports(key[2], in_components, helpers)
             _remember_imports(stored, found)
-        _IMPORTS[key] = (frozenset(found[0]), frozenset(found[1]))
-    mods, found = _IMPORTS[key]
+        IMPORTS[key] = (frozenset(found[0]), frozenset(found[1]))
+    mods, found = IMPORTS[key]
     return set(mods), set(found)
 
 

@@ -4,76 +4,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
-from .errors import CosimError, FmuFileError, ScenarioError
-from .process import leave, write_file
-from .reading import scenario_kind
-from .scenario import DEFAULT_SCENARIO, load_scenario
+from .common.errors import CosimError, FmuFileError, ScenarioError
+from .common.process import leave, write_file
+from .system.reading import scenario_kind
+from .system.scenario import DEFAULT_SCENARIO, load_scenario
+from .tools.prepare import built_fmus
+from .tools.run_folder import run_into_folder
 
 # numpy, fmpy and the master are imported by the commands that need them, not here: an
 # interrupt while they load is then an interrupt of the command (exit status 130)
-
-
-class Progress:
-    """A progress bar on stderr: redrawn in place on a terminal, a line every 10 % otherwise."""
-
-    def __init__(self, label: str, stream=None):
-        self.label, self.stream = label, stream or sys.stderr
-        self.every = 1 if self.stream.isatty() else 10
-        self.shown = -1
-        self.next = 0           # the first step that can show something new (the master calls every step)
-        self.t0 = time.perf_counter()
-
-    def __call__(self, k: int, n: int):
-        if k < self.next and k != n:
-            return
-        pct = 100 * k // max(n, 1)
-        if pct // self.every == self.shown // self.every and k != n:
-            return
-        self.shown = pct
-        # the next step whose percentage reaches the next multiple of `every`: ceil(that * n / 100)
-        self.next = -(-(pct // self.every + 1) * self.every * max(n, 1) // 100)
-        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-        line = f"{self.label} [{bar}] {pct:3d}% step {k}/{n} {time.perf_counter() - self.t0:5.1f} s"
-        if self.every == 1:
-            self.stream.write("\r" + line + ("\n" if k == n else ""))
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-
-
-def _fmu_paths(fmu_dir, scenario):
-    """Our FMUs that the scenario uses, built if missing or stale; one it cannot have is a scenario error."""
-    from fmus.build import ensure_fmus, unavailable
-
-    for name in scenario.built_in:
-        why = unavailable(name)
-        if why is not None:
-            raise ScenarioError(f"{scenario.source}: {why}")
-
-    def announce(names):
-        print(f"delta-cosim: building {', '.join(names)} in {fmu_dir} (missing, or older than their sources)",
-              file=sys.stderr, flush=True)
-    return ensure_fmus(fmu_dir, scenario.built_in, announce)
-
-
-def _planner_settings(scenario):
-    """The scenario's settings of our planner (None for another planner or invalid settings:
-    the planner's own initialisation reports those)."""
-    from components.parameters import ParameterError
-    from components.planner import PlannerSettings
-
-    spec = next((s for s in scenario.fmus if s.name == "planner"), None)
-    if spec is None or spec.model != "DeltaPlanner":     # ours by name, or an archive's copy of ours
-        return None
-    try:
-        return PlannerSettings.from_parameters(spec.parameters)
-    except (ParameterError, TypeError, ValueError, ArithmeticError):
-        return None
-
-
 
 
 def _prepare(args, mode=None):
@@ -99,8 +40,8 @@ def _prepare(args, mode=None):
 
 
 def _lone_fmu(args):
-    """``run FILE.fmu``: the FMU alone on its DefaultExperiment (orchestrator.one_fmu)."""
-    from .one_fmu import fmu_scenario
+    """``run FILE.fmu``: the FMU alone on its DefaultExperiment (orchestrator.system.one_fmu)."""
+    from .system.one_fmu import fmu_scenario
 
     for flag in ("plant", "plant_interface", "mode"):
         if getattr(args, flag, None):
@@ -108,86 +49,6 @@ def _lone_fmu(args):
                                 f"({args.scenario})")
     return fmu_scenario(args.scenario, args.interface or "", args.stop_time, args.step_size, args.tolerance,
                         args.input)
-
-
-def _every(scenario, output_interval) -> int:
-    """The output interval (s) as a whole number of master steps (1 when not given)."""
-    from components.stepping import whole_steps
-
-    if output_interval is None:
-        return 1
-    every = whole_steps(output_interval, scenario.step_size)
-    if not every:
-        raise ScenarioError(f"--output-interval {output_interval!r} s must be a positive whole multiple of the "
-                            f"master step {scenario.step_size!r} s")
-    return every
-
-
-def recording_observers(scenario, csv_path: Path, every: int = 1):
-    """What ``run`` records a scenario with: [results.csv streamed by a background writer (a row
-    every ``every`` master steps), the metrics (only the generic ones without [metrics]), the plot
-    data], the planner's mode and its waypoints (m). The speed benchmark records with the same."""
-    from .metrics import MetricsObserver, RunMetrics
-    from .plots import PlotData
-    from .recording import CsvWriter
-
-    settings = _planner_settings(scenario)
-    mode = settings.mode if settings is not None else ""
-    waypoints = settings.waypoint_array() if settings is not None else None
-    metrics = MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints) if scenario.metrics \
-        else RunMetrics(scenario.step_size)
-    observers = [CsvWriter(csv_path, every), metrics, PlotData(scenario.metrics, scenario.step_size)]
-    return observers, mode, waypoints
-
-
-def _run_one(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None,
-             plotter=None):
-    """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
-
-    ``realtime``: a real-time factor to pace the run at (None: as fast as it goes). ``plotter``: the
-    :class:`~orchestrator.plots.PlotProcess` that draws the plots (started here when not given; the
-    sooner it starts, the more of its matplotlib import the run hides)."""
-    from .plots import PlotProcess
-
-    plotter = plotter or (PlotProcess() if plots and scenario.metrics else None)
-    try:
-        return _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots)
-    finally:
-        if plotter is not None:
-            plotter.close()
-
-
-def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots=True):
-    from .master import run
-    from .realtime import Pacer
-
-    every = _every(scenario, output_interval)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    observers, mode, waypoints = recording_observers(scenario, out_dir / "results.csv", every)
-    _, metrics, plot_data = observers
-    pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
-    try:
-        results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer,
-                      report=lambda line: print(f"delta-cosim: {line}", file=sys.stderr, flush=True))
-    except CosimError as exc:
-        fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
-        write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")
-        raise
-    summary = metrics.result(results.wall_time_s, results.calculated)
-    summary["stopped_by"] = results.stopped_by
-    if results.stopped_by is not None:
-        print(f"delta-cosim: FMU '{results.stopped_by['fmu']}' ended the simulation at "
-              f"t = {results.stopped_by['time']:g} s", file=sys.stderr)
-    if pacer is not None:
-        summary["realtime"] = pacer.report()
-    write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
-    if plotter is not None and scenario.metrics:
-        plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
-    elif plots and not scenario.metrics:       # a run that only records: its outputs, one panel per FMU
-        from .plots import outputs_plot
-
-        outputs_plot(plot_data, out_dir, f"({Path(scenario.source).name})")
-    return summary, plot_data
 
 
 def _joints(values, scale: float = 1.0, digits: int = 3) -> str:
@@ -236,34 +97,34 @@ def cmd_build(args):
 
 
 def cmd_run(args):
-    from .plots import PlotProcess
+    from .outputs.plots import PlotProcess
 
     plotter = PlotProcess()     # first: it imports matplotlib on the other core while this one prepares the run
     try:
         scenario = _prepare(args, args.mode)
-        paths = _fmu_paths(args.fmu_dir, scenario)
+        paths = built_fmus(args.fmu_dir, scenario)
         out = Path(args.out)
         if args.realtime_factor is not None and not args.realtime:
             raise ScenarioError("--realtime-factor needs --realtime")
         factor = (1.0 if args.realtime_factor is None else args.realtime_factor) if args.realtime else None
         if factor is not None and not factor > 0.0:
             raise ScenarioError(f"--realtime-factor {factor!r} must be a number > 0")
-        metrics, _ = _run_one(scenario, paths, out, "run", args.output_interval, realtime=factor, plotter=plotter)
+        metrics, _ = run_into_folder(scenario, paths, out, "run", args.output_interval, realtime=factor, plotter=plotter)
     finally:
         plotter.close()
     print(_summary(metrics, out))
 
 
 def cmd_compare(args):
-    from .metrics import PAPER_REDUCTION_PERCENT, reduction_percent
-    from .plots import comparison_plots
+    from .outputs.metrics import PAPER_REDUCTION_PERCENT, reduction_percent
+    from .outputs.plots import comparison_plots
 
     out = Path(args.out)
     runs, metrics = {}, {}
     for mode in ("cartesian", "combined"):
         scenario = _prepare(args, mode)
-        paths = _fmu_paths(args.fmu_dir, scenario)
-        metrics[mode], runs[mode] = _run_one(scenario, paths, out / mode, mode, args.output_interval)
+        paths = built_fmus(args.fmu_dir, scenario)
+        metrics[mode], runs[mode] = run_into_folder(scenario, paths, out / mode, mode, args.output_interval)
     reduction = reduction_percent(metrics["cartesian"], metrics["combined"])
     doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,
            "paper": {"reduction_percent": PAPER_REDUCTION_PERCENT}}
@@ -276,7 +137,7 @@ def cmd_compare(args):
 
 
 def _comparison_table(metrics, reduction) -> str:
-    from .metrics import PAPER_REDUCTION_PERCENT
+    from .outputs.metrics import PAPER_REDUCTION_PERCENT
 
     keys = [("peak_tracking_error_rad", "peak tracking error", "mrad", 1e3),
             ("rms_tracking_error_rad", "RMS tracking error", "mrad", 1e3),
@@ -300,14 +161,14 @@ def _comparison_table(metrics, reduction) -> str:
 def _own_steps(scenario, instances, fmu_dir) -> list:
     """The instances' communication steps (s) (:meth:`FmuSpec.step`); FMU files are read (and ours
     built) only for an instance whose step the scenario does not give."""
-    from .fmu import declared_fixed_step, read_fmu_file
+    from .fmi.fmu import declared_fixed_step, read_fmu_file
 
     paths, steps = None, []
     for instance in instances:
         spec, fixed = scenario.fmu(instance), None
         if spec.step_size is None:
             if spec.fmu in scenario.built_in and paths is None:
-                paths = _fmu_paths(fmu_dir, scenario)
+                paths = built_fmus(fmu_dir, scenario)
             path = paths[spec.fmu] if spec.fmu in scenario.built_in else spec.fmu
             fixed = declared_fixed_step(read_fmu_file(path, spec.interface)[0], spec.interface)
         steps.append(spec.step(scenario.step_size, fixed))
@@ -326,7 +187,7 @@ def cmd_analyze(args):
     from components.pid import PIDGains
     from components.planner import PlannerSettings
 
-    from .plots import bode_plot
+    from .outputs.plots import bode_plot
 
     scenario = load_scenario(args.scenario)
     c = scenario.fmu("controller").parameters
@@ -394,11 +255,11 @@ def cmd_analyze(args):
 
 
 def cmd_export_ssp(args):
-    from .ssp import export_ssp, fmpy_call
+    from .tools.ssp_export import export_ssp, fmpy_call
 
     scenario = _prepare(args)
     out = Path(args.out) if args.out else Path("out") / f"{Path(scenario.source).stem}.ssp"
-    export = export_ssp(scenario, _fmu_paths(args.fmu_dir, scenario), out)
+    export = export_ssp(scenario, built_fmus(args.fmu_dir, scenario), out)
     names = ", ".join(f"{c.name} ({c.step * 1e3:g} ms)" for c in export.components)
     print(f"wrote {out}: {names}; {export.connections} connections ({export.transformations} with a linear "
           f"transformation); {export.start_time:g} to {export.stop_time:g} s at a base step of "
@@ -431,8 +292,8 @@ which other tools ignore: "delta-cosim run FILE.ssp" runs the archive as the sce
 
 
 def cmd_sweep(args):
-    """A parameter sweep on Dask (orchestrator.sweep): exit 0 when every run is ok, 1 when any failed."""
-    from . import sweep
+    """A parameter sweep on Dask (orchestrator.tools.sweep): exit 0 when every run is ok, 1 when any failed."""
+    from .tools import sweep
 
     spec = sweep.SweepSpec.load(args.spec)
     if args.workers is not None and (args.workers < 1 or args.scheduler):
@@ -513,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
     x.set_defaults(func=cmd_export_ssp)
     w = sub.add_parser("sweep", help="a parameter sweep, each run in its own process, on Dask (the sweep extra)")
-    w.add_argument("spec", help="sweep spec TOML file: scenario, [grid], [random] (see orchestrator/sweep.py)")
+    w.add_argument("spec", help="sweep spec TOML file: scenario, [grid], [random] (see orchestrator/tools/sweep.py)")
     w.add_argument("--out", default="out/sweep", help="output folder (default out/sweep)")
     w.add_argument("--workers", type=int, help="local workers, one run each at a time (default: the cores)")
     w.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786); "
@@ -541,10 +402,21 @@ def _leads_with_a_file(text: str) -> bool:
     return text.startswith("--") or Path(head).suffix.lower() in _FILE_SUFFIXES or head.endswith(" not found")
 
 
+def _with_flag(text: str, exc: Exception) -> str:
+    """A library message about a keyword argument (:attr:`ScenarioError.argument`, e.g. ``stop_time``) in the
+    command line's terms: its first mention becomes the flag (``--stop-time``), or the flag is appended."""
+    argument = getattr(exc, "argument", None)
+    if not argument:
+        return text
+    flag = "--" + argument.replace("_", "-")
+    head, sep, rest = text.partition(argument)
+    return head + flag + rest if sep else f"{text} with {flag}"
+
+
 def refusal(exc: Exception, source: str = "") -> str:
     """The line (and an FMU's log under it) that refuses bad input: the message, led by the file the command
     reads when the message names no file or argument of its own."""
-    text = " ".join(str(exc).split()) if isinstance(exc, OSError) else str(exc)
+    text = " ".join(str(exc).split()) if isinstance(exc, OSError) else _with_flag(str(exc), exc)
     if isinstance(exc, OSError) and exc.filename is not None:
         text = f"{exc.filename}: {exc.strerror or text}"
     names_one = isinstance(exc, (FmuFileError, OSError)) or _leads_with_a_file(text) or source in text
@@ -613,7 +485,7 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """Console-script entry: run, then leave hard (:func:`orchestrator.process.leave`): every output is
+    """Console-script entry: run, then leave hard (:func:`orchestrator.common.process.leave`): every output is
     written and closed by then, and the interpreter's teardown (a few tenths of a second with numpy,
     scipy and the FMUs loaded) does nothing a finished command needs. After an interrupt it must not
     run at all (leave says why)."""

@@ -7,8 +7,8 @@ def pytest_sessionfinish(session, exitstatus):
 
 def pytest_unconfigure(config):
     """Leave without native teardown once pytest has reported, if a library that needs it was
-    loaded (orchestrator.process); our own FMUs carry the shim and do not."""
-    from orchestrator.process import leave, needs_hard_exit
+    loaded (orchestrator.common.process); our own FMUs carry the shim and do not."""
+    from orchestrator.common.process import leave, needs_hard_exit
 
     if _STATUS in config.stash and needs_hard_exit():
         leave(config.stash[_STATUS])

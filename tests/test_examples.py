@@ -28,7 +28,7 @@ def test_cosimulation_example(fmu_paths):
 
 
 def test_sweep_example_is_the_grid_product_plus_its_samples():
-    from orchestrator.sweep import SweepSpec, expand
+    from orchestrator.tools.sweep import SweepSpec, expand
 
     runs = expand(SweepSpec.load(EXAMPLES / "sweep.toml"))
     assert len(runs) == 2 * 3 + 4

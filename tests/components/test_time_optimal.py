@@ -15,7 +15,7 @@ from components.dynamics import inverse_dynamics  # noqa: E402
 from components.joint_spline import JointPlan  # noqa: E402
 from components.limits import JointLimits, check_limits, measure_peaks  # noqa: E402
 from components.parameters import ParameterError, RobotParameters  # noqa: E402
-from components.time_optimal import ENFORCED, _Path, _torque_constraint, check_timing, time_optimal_plan  # noqa: E402
+from components.time_optimal import ENFORCED, PathGeometry, torque_constraint, check_timing, time_optimal_plan  # noqa: E402
 
 P = RobotParameters(payload=0.1)
 LIMITS = JointLimits(max_velocity=2.0, max_acceleration=20.0, max_jerk=1e4, max_torque=1.2)
@@ -119,8 +119,8 @@ def test_torque_constraint_has_the_stock_toppra_coefficients(star):
     import toppra.constraint as tc
 
     _, joint, _ = star
-    path, grid = _Path(joint), np.linspace(joint.t_start, joint.t_end, 31)
-    ours = _torque_constraint(P, (1.2, 1.2, 1.2), interpolation=False).compute_constraint_params(path, grid)
+    path, grid = PathGeometry(joint), np.linspace(joint.t_start, joint.t_end, 31)
+    ours = torque_constraint(P, (1.2, 1.2, 1.2), interpolation=False).compute_constraint_params(path, grid)
     stock = tc.JointTorqueConstraint(lambda q, qd, qdd: inverse_dynamics(P, q, qd, qdd), [[-1.2, 1.2]] * 3,
                                      np.zeros(3)).compute_constraint_params(path, grid)
     for a, b in zip(ours[:5], stock[:5]):

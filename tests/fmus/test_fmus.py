@@ -14,7 +14,7 @@ from components.joint_spline import JointPlan
 from components.kinematics import inverse_kinematics
 from components.parameters import RobotParameters
 from components.plant import state_derivative
-from orchestrator.fmu import Fmu, FmuError
+from orchestrator.fmi.fmu import Fmu, FmuError
 
 H = 5e-4
 P = RobotParameters()

@@ -13,9 +13,9 @@ from components.analysis import analyse_pid
 from components.closed_loop import simulate
 from components.pid import PIDGains, PIDState, pid_step
 from components.planner import PlannerSettings
-from orchestrator.fmu import Fmu
-from orchestrator.master import run
-from orchestrator.scenario import load_scenario
+from orchestrator.fmi.fmu import Fmu
+from orchestrator.cosim.master import run
+from orchestrator.system.scenario import load_scenario
 
 H = 5e-4
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731

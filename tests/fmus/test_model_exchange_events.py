@@ -1,4 +1,4 @@
-"""The master's Model Exchange importer (orchestrator/fmu_me.py) on an FMU with all three kinds of event.
+"""The master's Model Exchange importer (orchestrator/fmi/fmu_me.py) on an FMU with all three kinds of event.
 
 BouncingBall.fmu (bouncing_ball.c) has a state event (impact: the event indicator h
 crosses 0), a time event (gravity g1 -> g2 at t_switch, announced by nextEventTime)
@@ -27,9 +27,9 @@ from fmpy.validation import validate_fmu
 from bouncing_ball import GUID, build_bouncing_ball
 from fmu_edit import copy_fmu
 from fmus.toolchain import missing
-from orchestrator.errors import FmuFileError
-from orchestrator.master import CosimError, run
-from orchestrator.scenario import parse_scenario
+from orchestrator.common.errors import FmuFileError
+from orchestrator.cosim.master import CosimError, run
+from orchestrator.system.scenario import parse_scenario
 
 H = 1e-3         #: master step, s
 STOP = 2.0       #: s

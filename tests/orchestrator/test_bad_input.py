@@ -12,8 +12,8 @@ import pytest
 from fmu_edit import copy_fmu
 
 from orchestrator.cli import main
-from orchestrator.reading import scenario_kind
-from orchestrator.scenario import DEFAULT_SCENARIO
+from orchestrator.system.reading import scenario_kind
+from orchestrator.system.scenario import DEFAULT_SCENARIO
 
 STAR = DEFAULT_SCENARIO.read_text()
 

@@ -12,8 +12,8 @@ from components.joint_spline import JointPlan
 from components.parameters import RobotParameters
 from components.pid import PIDGains
 from orchestrator.cli import main
-from orchestrator.master import ContractError, CosimError, run
-from orchestrator.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from orchestrator.cosim.master import ContractError, CosimError, run
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
 @pytest.fixture(scope="module")

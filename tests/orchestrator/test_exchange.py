@@ -11,8 +11,8 @@ import pytest
 from fmu_edit import copy_fmu
 
 from orchestrator.cli import main
-from orchestrator.master import run
-from orchestrator.scenario import DEFAULT_SCENARIO, parse_scenario
+from orchestrator.cosim.master import run
+from orchestrator.system.scenario import DEFAULT_SCENARIO, parse_scenario
 
 
 @pytest.fixture(scope="module")

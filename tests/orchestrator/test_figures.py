@@ -3,10 +3,11 @@ label and legend entry lies inside the figure (the y labels of joints 1 and 3, w
 labels beside them, used to stick out at the left edge). Real figures of a real short run."""
 import pytest
 
-from orchestrator import plots
-from orchestrator.cli import main, recording_observers
-from orchestrator.master import run
-from orchestrator.scenario import load_scenario
+from orchestrator.outputs import plots
+from orchestrator.cli import main
+from orchestrator.tools.run_folder import recording_observers
+from orchestrator.cosim.master import run
+from orchestrator.system.scenario import load_scenario
 
 
 def _outside(fig) -> list:
@@ -21,14 +22,14 @@ def _outside(fig) -> list:
 
 @pytest.fixture
 def checked(monkeypatch):
-    """Every figure saved through plots._save is first checked (after the same layout); returns the names."""
-    seen, save = {}, plots._save
+    """Every figure saved through plots.save_figure is first checked (after the same layout); returns the names."""
+    seen, save = {}, plots.save_figure
 
     def check_then_save(fig, path):
-        plots._layout(fig)
+        plots.lay_out(fig)
         seen[path.name] = _outside(fig)
         return save(fig, path)
-    monkeypatch.setattr(plots, "_save", check_then_save)
+    monkeypatch.setattr(plots, "save_figure", check_then_save)
     return seen
 
 
@@ -37,7 +38,7 @@ def test_the_run_figures_and_the_outputs_figure_keep_every_text_inside(fmu_paths
     observers, mode, waypoints = recording_observers(scenario, tmp_path / "results.csv")
     run(scenario, fmu_paths, observers=observers)
     data = observers[2]
-    for _, draw in plots._run_figures(data, scenario.metrics, tmp_path, waypoints, f"({mode})"):
+    for _, draw in plots.run_figures(data, scenario.metrics, tmp_path, waypoints, f"({mode})"):
         draw()
     plots.outputs_plot(data, tmp_path, "(star)")
     assert set(checked) == {"path.png", "tracking.png", "torque.png", "tracking_error.png", "reference_jerk.png",
@@ -56,17 +57,17 @@ def test_the_comparison_and_bode_figures_keep_every_text_inside(fmu_paths, tmp_p
 def test_tracking_errors_are_drawn_in_mrad(fmu_paths, tmp_path, checked, monkeypatch):
     """The error panels carry the unit the tables use, and their data is the error times 1e3."""
     drawn = {}
-    save = plots._save
+    save = plots.save_figure
 
     def keep(fig, path):
         drawn[path.name] = [(ax.get_ylabel(), [line.get_ydata() for line in ax.get_lines()]) for ax in fig.axes]
         return save(fig, path)
-    monkeypatch.setattr(plots, "_save", keep)
+    monkeypatch.setattr(plots, "save_figure", keep)
     scenario = load_scenario().with_times(stop_time=0.3)
     observers, mode, waypoints = recording_observers(scenario, tmp_path / "results.csv")
     run(scenario, fmu_paths, observers=observers)
     data = observers[2]
-    for _, draw in plots._run_figures(data, scenario.metrics, tmp_path, waypoints, ""):
+    for _, draw in plots.run_figures(data, scenario.metrics, tmp_path, waypoints, ""):
         draw()
     t, error = data.envelope("error")
     for j, (label, lines) in enumerate(drawn["tracking_error.png"]):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.fmu_me import DEFAULT_TOLERANCE
-from orchestrator.master import CosimError, run
-from orchestrator.scenario import DEFAULT_SCENARIO, load_scenario
+from orchestrator.fmi.fmu_me import DEFAULT_TOLERANCE
+from orchestrator.cosim.master import CosimError, run
+from orchestrator.system.scenario import DEFAULT_SCENARIO, load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import json
 import numpy as np
 
 from orchestrator.cli import main
-from orchestrator.recording import signal_columns
+from orchestrator.cosim.recording import signal_columns
 
 SCENARIO = "orchestrator/scenarios/star_multibody.toml"
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.fmu import Fmu
-from orchestrator.master import run
-from orchestrator.metrics import compute_metrics
-from orchestrator.scenario import DEFAULT_SCENARIO, ScenarioError, parse_scenario
+from orchestrator.fmi.fmu import Fmu
+from orchestrator.cosim.master import run
+from orchestrator.outputs.metrics import compute_metrics
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, parse_scenario
 
 H = 5e-4
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731

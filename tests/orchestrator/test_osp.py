@@ -14,7 +14,7 @@ import pytest
 
 from components.planner import PlannerSettings
 from orchestrator.cli import main
-from orchestrator.osp import read_osp
+from orchestrator.system.osp import read_osp
 
 ROOT = Path(__file__).resolve().parents[2]
 LIBCOSIM = ROOT / "tests" / "fmus" / "libcosim_osp.py"

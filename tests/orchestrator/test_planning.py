@@ -9,7 +9,7 @@ from components.path_tolerance import samples_for_tolerance
 from components.planner import PlannerSettings
 from components.time_optimal import time_optimal_plan
 from orchestrator.cli import main
-from orchestrator.scenario import DEFAULT_SCENARIO
+from orchestrator.system.scenario import DEFAULT_SCENARIO
 
 LIMITS = dict(max_velocity=[2.0, 2.0, 2.0], max_acceleration=[20.0, 20.0, 20.0], max_torque=[1.2, 1.2, 1.2])
 

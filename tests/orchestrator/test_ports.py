@@ -8,8 +8,8 @@ import pytest
 from fmu_edit import copy_fmu
 
 from orchestrator.cli import main
-from orchestrator.master import ContractError, run
-from orchestrator.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from orchestrator.cosim.master import ContractError, run
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 VENDOR_OPTIONS = dict(canHandleVariableCommunicationStepSize=False, canGetAndSetFMUstate=False,
                       canSerializeFMUstate=False)
@@ -110,8 +110,8 @@ def test_malformed_maps_are_scenario_errors(tmp_path, vendor, ports, match):
 
 def test_unit_conversion_is_the_declared_factor(tmp_path, vendor):
     """The map built from the FMU's own UnitDefinitions is exactly its BaseUnit factor."""
-    from orchestrator.fmu import Fmu
-    from orchestrator.ports import ports_for
+    from orchestrator.fmi.fmu import Fmu
+    from orchestrator.system.ports import ports_for
 
     with Fmu(vendor, "plant") as fmu:
         specs = load_scenario(_scenario(tmp_path, "DeltaPlant")).fmu("plant").ports

@@ -5,7 +5,7 @@ import time
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.realtime import Pacer
+from orchestrator.cosim.realtime import Pacer
 
 
 def test_a_second_paced_at_real_time_takes_at_least_a_second_and_reports_lateness(tmp_path, fmu_paths):

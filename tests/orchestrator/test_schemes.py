@@ -11,9 +11,9 @@ import pytest
 from fmu_edit import copy_fmu
 
 from orchestrator.cli import main
-from orchestrator.master import run
-from orchestrator.scenario import DEFAULT_SCENARIO, ScenarioError, parse_scenario
-from orchestrator.ssp import export_ssp
+from orchestrator.cosim.master import run
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, parse_scenario
+from orchestrator.tools.ssp_export import export_ssp
 
 ROOT = Path(__file__).resolve().parents[2]
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
@@ -31,7 +31,7 @@ def _star(stop, **master):
 
 
 def _toml(data) -> str:
-    from orchestrator.sweep import toml_text
+    from orchestrator.tools.sweep import toml_text
     return toml_text(data)
 
 

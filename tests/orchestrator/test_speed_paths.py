@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator import cache, plots
+from orchestrator.fmi import cache
+from orchestrator.outputs import plots
 
 SPEC = {"reference": "a.r", "measured": "a.m", "torque": "a.u"}
 NAMES = [f"a.{s}[{j}]" for s in "rmu" for j in (1, 2, 3)]
@@ -47,9 +48,9 @@ def test_decimated_plot_keeps_every_columns_min_and_max():
         assert np.all(np.isin(rows[k, :3], y))
 
     # and a bucket is no wider than a pixel column of the axes the figures draw it on
-    plt = plots._plt()
+    plt = plots.pyplot()
     fig, ax = plt.subplots(figsize=(plots.TIME_FIGURE_WIDTH, 7))
-    plots._layout(fig)
+    plots.lay_out(fig)
     ax.plot(t, y[:, 0])
     fig.set_dpi(plots.DPI)
     fig.canvas.draw()
@@ -151,15 +152,15 @@ def test_the_freshness_check_remembers_imports_by_text(tmp_path, monkeypatch):
     from fmus import build
 
     monkeypatch.setenv("DELTA_COSIM_CACHE", str(tmp_path / "cache"))
-    build._known_imports.cache_clear()
-    build._IMPORTS.clear()
+    build.known_imports.cache_clear()
+    build.IMPORTS.clear()
     try:
         want = {name: build.packed_files(script) for name, script in build.SCRIPTS.items()}
         assert (tmp_path / "cache" / "fmu-source-imports.json").is_file()
-        build._known_imports.cache_clear()
-        build._IMPORTS.clear()
+        build.known_imports.cache_clear()
+        build.IMPORTS.clear()
         monkeypatch.setattr(build, "_parse_imports", lambda *a: pytest.fail("parsed a text it knows"))
         assert {name: build.packed_files(script) for name, script in build.SCRIPTS.items()} == want
     finally:
-        build._known_imports.cache_clear()
-        build._IMPORTS.clear()
+        build.known_imports.cache_clear()
+        build.IMPORTS.clear()

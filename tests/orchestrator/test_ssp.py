@@ -23,10 +23,10 @@ from components.pid import PAPER_KD, PIDGains, PIDState, pid_step
 from components.plant import ScalarModel
 from components.planner import PlannerSettings
 from orchestrator.cli import main
-from orchestrator.errors import ScenarioError
-from orchestrator.master import run
-from orchestrator.scenario import load_scenario
-from orchestrator.ssp import SYSTEM_SSV, export_ssp
+from orchestrator.common.errors import ScenarioError
+from orchestrator.cosim.master import run
+from orchestrator.system.scenario import load_scenario
+from orchestrator.tools.ssp_export import SYSTEM_SSV, export_ssp
 
 HERE = Path(__file__).resolve().parent
 SCENARIOS = HERE.parents[1] / "orchestrator" / "scenarios"

@@ -14,9 +14,9 @@ import pytest
 
 from components.planner import PlannerSettings
 from orchestrator.cli import main
-from orchestrator.errors import ScenarioError
-from orchestrator.scenario import load_scenario
-from orchestrator.ssp_in import read_ssp
+from orchestrator.common.errors import ScenarioError
+from orchestrator.system.scenario import load_scenario
+from orchestrator.system.ssp_read import read_ssp
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "orchestrator" / "scenarios"

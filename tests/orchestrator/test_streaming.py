@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-import orchestrator.cli as cli
+import orchestrator.tools.run_folder as run_folder
 from orchestrator.cli import main
-from orchestrator.scenario import DEFAULT_SCENARIO
+from orchestrator.system.scenario import DEFAULT_SCENARIO
 
 
 @pytest.fixture(scope="module")
@@ -70,12 +70,12 @@ def test_memory_stays_flat_along_a_long_run(tmp_path, fmu_dir, monkeypatch):
     (Holding the rows, as the first round did, grows about 1 KB a step: 40 MB here.)"""
     samples = {}
 
-    class Sampling(cli.Progress):
+    class Sampling(run_folder.Progress):
         def __call__(self, k, n):
             if k % 2000 == 0:
                 samples[k] = _vm_rss_kib()
 
-    monkeypatch.setattr(cli, "Progress", Sampling)
+    monkeypatch.setattr(run_folder, "Progress", Sampling)
     assert main(["run", "--stop-time", "20", "--output-interval", "0.01", "--out", str(tmp_path),
                  "--fmu-dir", fmu_dir]) == 0
     growth = samples[40000] - samples[8000]       # after the first fifth, where buffers reached size
@@ -97,7 +97,7 @@ def test_a_run_leaves_no_temporary_folder(tmp_path, fmu_dir):
 def test_an_interrupt_inside_add_leaves_whole_rows_only():
     """Ctrl-C can land while the recorder takes a row (found by benchmarks/reliability.py): what it
     hands on at the end is whole rows, each with its own time, and the interrupted row is not among them."""
-    from orchestrator.recording import MemoryObserver, Recorder
+    from orchestrator.cosim.recording import MemoryObserver, Recorder
 
     def interrupted(row):
         yield from row[:2]

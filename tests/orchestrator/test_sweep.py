@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from components.pid import PAPER_KP
-from orchestrator import sweep
+from orchestrator.tools import sweep
 from orchestrator.cli import main
-from orchestrator.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 pytest.importorskip("distributed")
 
@@ -220,7 +220,7 @@ def test_a_killed_run_says_by_what():
 
 
 def test_the_run_and_the_runner_do_not_import_dask():
-    code = ("import sys, orchestrator.cli, orchestrator.sweep; "
+    code = ("import sys, orchestrator.cli, orchestrator.tools.sweep; "
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'dask', 'distributed'}))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

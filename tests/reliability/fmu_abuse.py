@@ -14,7 +14,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-from orchestrator.process import leave
+from orchestrator.common.process import leave
 
 H = 5e-4
 BAD = (math.nan, math.inf, -math.inf, 1e300, -1e300)

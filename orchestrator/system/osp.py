@@ -12,12 +12,12 @@ libcosim's ``osp_config_parser.cpp``):
   ``<Functions>``, with one ``<SignalConnection>`` from a variable to its ``in`` and one from its
   ``out`` to a variable, is a connection with that transformation (out = factor * in + offset),
   computed at the same communication point, as libcosim computes its functions;
-* ``<StartTime>`` (default 0), ``<EndTime>`` (the stop time; ``--stop-time`` replaces it, and is
+* ``<StartTime>`` (default 0), ``<EndTime>`` (the stop time; a ``stop_time`` given replaces it, and is
   needed without it), ``<BaseStepSize>`` (else the smallest ``stepSize``, else libcosim's
   default of 0.1 s), ``<Algorithm>`` ``fixedStep``.
 
 An OSP structure runs with ``scheme = "jacobi"``, as libcosim's fixed-step algorithm does.
-Refused, naming the file, the element and its line (:class:`~orchestrator.errors.ScenarioError`,
+Refused, naming the file, the element and its line (:class:`~orchestrator.common.errors.ScenarioError`,
 exit 2): the ``ecco`` algorithm and its ``<EccoConfiguration>``, a ``<VariableGroupConnection>``
 or ``<SignalGroupConnection>`` (they need the FMUs' OspModelDescription.xml), the ``Sum`` and
 ``VectorSum`` functions, a ``<SignalConnection>`` that is not one end of a linear
@@ -29,7 +29,7 @@ import math
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
-from .errors import ScenarioError
+from ..common.errors import ScenarioError
 from .scenario import FmuSpec, Scenario, check_times
 
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
@@ -95,7 +95,7 @@ def read_osp(path, stop_time=None) -> Scenario:
     start = _seconds(top, "StartTime", 0.0, where)
     stop = stop_time if stop_time is not None else _seconds(top, "EndTime", None, where)
     if stop is None:
-        raise ScenarioError(f"{file}: no <EndTime>: give the stop time with --stop-time")
+        raise ScenarioError(f"{file}: no <EndTime>: give the stop time", argument="stop_time")
     step = _seconds(top, "BaseStepSize", None, where, positive=True)
     if step is None:
         own = [s.step_size for s in specs if s.step_size is not None]
@@ -143,7 +143,7 @@ def _source(el, file: Path, where) -> Path:
 
 def _simulators(simulators, file: Path, where) -> tuple:
     """([FmuSpec], {name: model description}) of ``<Simulators>``."""
-    from .fmu import FmuFileError, read_fmu_file
+    from ..fmi.fmu import FmuFileError, read_fmu_file
 
     specs, fmus = [], {}
     for el in _elements(simulators):

@@ -1,6 +1,6 @@
 """An FMI 3.0 co-simulation instance through fmpy's FMU3Slave, driven like an FMI 2.0 one.
 
-Same interface as :class:`orchestrator.fmu.Fmu` (names, typed values, errors naming the
+Same interface as :class:`orchestrator.fmi.fmu.Fmu` (names, typed values, errors naming the
 FMU, the call and the time, the same load policies and capability checks), over the
 FMI 3.0 calls: fmi3InstantiateCoSimulation, fmi3EnterConfigurationMode (when the scenario
 sets a structural parameter), fmi3EnterInitializationMode (with the start and stop time:
@@ -18,7 +18,7 @@ from ctypes import byref
 
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 
-from .errors import FmuTerminated
+from ..common.errors import FmuTerminated
 from .fmu import _LABELS, Fmu, FmuError, FmuFileError
 
 _TYPES = ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64",

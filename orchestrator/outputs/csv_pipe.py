@@ -1,11 +1,11 @@
-"""The process that writes results.csv for :class:`orchestrator.recording.CsvWriter`.
+"""The process that writes results.csv for :class:`orchestrator.outputs.results_csv.CsvWriter`.
 
 Standard library only: it starts in a few tens of milliseconds (numpy's import alone takes
 a tenth of a second) and formats the first rows as soon as they arrive, so the run does not
 wait for it while the pipe fills. Messages on stdin: an 8-byte length, then the bytes; first
 the header text, then blocks of rows x columns little-endian float64 (time first in each row),
 or, for rows with columns that are not floats, a block of rows = -1 followed by CSV text to write as it is.
-Run: python -c "from orchestrator.csv_pipe import main; main()" FILE
+Run: python -c "from orchestrator.outputs.csv_pipe import main; main()" FILE
 """
 import signal
 import struct

@@ -3,7 +3,7 @@
 Each FMU steps at its own communication step, a whole multiple r_i of the master step
 h (``step_size`` under ``[fmus.<instance>]``; by default the step a fixed-step FMU
 declares, else h). At each master communication point t_k = t0 + k h (from a step
-counter) the master fills the row in the order :mod:`orchestrator.schedule` derives from
+counter) the master fills the row in the order :mod:`orchestrator.cosim.schedule` derives from
 what the FMUs declare (ModelStructure dependencies): first every output that depends on
 no fed input, then, along the direct-feedthrough graph, each FMU's inputs once their
 sources are final and its direct-feedthrough outputs right after; an algebraic loop (a
@@ -25,14 +25,14 @@ and fed at the start of its own steps (libcosim transfers a value only at common
 two FMUs' steps; the values are the same whenever one step divides the other). A connection may carry a linear
 transformation (``[[connections]] factor``, ``offset``): the input gets factor * source + offset.
 
-An FMU that asks to end the simulation (:class:`~orchestrator.errors.FmuTerminated`) ends
+An FMU that asks to end the simulation (:class:`~orchestrator.common.errors.FmuTerminated`) ends
 the run there: a last row at the time it reached, everything kept, not a failure.
 
 What is kept of the rows, and how, is the observers' business
-(:mod:`orchestrator.recording`); how long each call takes is a wrapper's
-(:mod:`orchestrator.timing`): neither is woven into the algorithm. An FMU with a
-contract is seen through its port maps (:mod:`orchestrator.ports`); an input fed from a
-file through :mod:`orchestrator.inputs`. The master calls only the functions every FMI
+(:mod:`orchestrator.cosim.recording`); how long each call takes is a wrapper's
+(:mod:`orchestrator.cosim.timing`): neither is woven into the algorithm. An FMU with a
+contract is seen through its port maps (:mod:`orchestrator.system.ports`); an input fed from a
+file through :mod:`orchestrator.system.inputs`. The master calls only the functions every FMI
 co-simulation FMU has: no FMU state, no rollback.
 """
 from __future__ import annotations
@@ -47,16 +47,16 @@ import numpy as np
 
 from components.stepping import same_step, whole_steps
 
-from .contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
-from .errors import CosimError, FmuTerminated, InitialisationError
-from .fmu import FmuError, FmuFileError, open_fmu
-from .inputs import read_input_file
-from .ports import resolve
-from .process import InterruptHolder
+from ..system.contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
+from ..common.errors import CosimError, FmuTerminated, InitialisationError
+from ..fmi.fmu import FmuError, FmuFileError, open_fmu
+from ..system.inputs import read_input_file
+from ..system.ports import resolve
+from ..common.process import InterruptHolder
 from .recording import MemoryObserver, Recorder, Results
-from .scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario, ScenarioError
+from ..system.scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario, ScenarioError
 from .schedule import Loop, Member, plan
-from .values import is_float, kind_family
+from ..fmi.values import is_float, kind_family
 
 
 def _expand(fmu, name: str) -> list:
@@ -223,7 +223,7 @@ def _initial_order(order: list, initial: list) -> list:
 
 
 def _schedule(members: list):
-    """The order of a communication point (:func:`orchestrator.schedule.plan`) for these members."""
+    """The order of a communication point (:func:`orchestrator.cosim.schedule.plan`) for these members."""
     infos, sources = [], {}
     position = {}
     for i, m in enumerate(members):
@@ -408,10 +408,10 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
         report=None) -> Results:
     """Run the scenario. ``fmu_paths`` maps built-in FMU names to files.
 
-    ``observers`` receive the rows (:mod:`orchestrator.recording`); by default they are
+    ``observers`` receive the rows (:mod:`orchestrator.cosim.recording`); by default they are
     kept in memory and returned in the :class:`Results`. ``instrument(fmu)``, if given,
-    wraps each loaded FMU (e.g. :class:`orchestrator.timing.TimedFmu`). ``pacer(k)``, if given, is
-    called at the top of each communication point (e.g. :class:`orchestrator.realtime.Pacer`).
+    wraps each loaded FMU (e.g. :class:`orchestrator.cosim.timing.TimedFmu`). ``pacer(k)``, if given, is
+    called at the top of each communication point (e.g. :class:`orchestrator.cosim.realtime.Pacer`).
     ``report(line)``, if given, is told of each algebraic loop found, before the first step.
 
     Raises ScenarioError before any FMU is instantiated for wiring problems,

@@ -1,7 +1,7 @@
 """Contracts: the variables, causalities and SI units an FMU in a given role must offer.
 
 A scenario says ``contract = "plant"`` for an FMU; the master then checks, after the
-port maps (:mod:`orchestrator.ports`) have been applied, that every contract variable
+port maps (:mod:`orchestrator.system.ports`) have been applied, that every contract variable
 is there with the right causality, and converts every value to the contract's SI unit.
 Only names, causalities and units live here: no robot equations.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .errors import ScenarioError
+from ..common.errors import ScenarioError
 
 
 @dataclass(frozen=True)

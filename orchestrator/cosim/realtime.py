@@ -17,7 +17,7 @@ class Pacer:
 
     def __init__(self, step: float, factor: float = 1.0, clock=time.perf_counter, sleep=time.sleep):
         if not factor > 0.0:
-            raise ValueError(f"--realtime-factor {factor!r} must be a number > 0")
+            raise ValueError(f"the real-time factor {factor!r} must be a number > 0")
         self.period, self.factor = step / factor, factor
         self.clock, self.sleep = clock, sleep
         self.start = None

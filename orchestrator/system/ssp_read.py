@@ -21,7 +21,7 @@ What the archive says becomes the scenario:
   time replaces its ``stopTime``).
 
 An archive that ``delta-cosim export-ssp`` wrote carries annotations of our own
-(``type="org.delta-cosim"``, :mod:`orchestrator.ssp`): which of our FMUs each component
+(``type="org.delta-cosim"``, :mod:`orchestrator.tools.ssp_export`): which of our FMUs each component
 is, its contract, port maps, ``step_size_parameter`` and parameters as the scenario gave
 them, the scheme, loop settings, ``[[initial]]`` links and ``[metrics]``. They come back,
 so the archive runs as the scenario it came from, to the last bit: the values the export
@@ -30,7 +30,7 @@ port maps' conversions on the connections) are recognised and given back as what
 were. A value edited in the archive since wins over the annotation.
 
 Refused before any FMU is loaded, naming the file, the element and its line
-(:class:`~orchestrator.errors.ScenarioError`, exit 2): a nested system, a signal dictionary,
+(:class:`~orchestrator.common.errors.ScenarioError`, exit 2): a nested system, a signal dictionary,
 a connection to a system's own connector, a transformation that cannot be applied (an
 enumeration mapping; a mapping transformation on a connection), a component that is not an
 FMU, an element it does not know.
@@ -61,10 +61,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .contracts import CONTRACTS, SI_ALIASES, SI_UNITS
-from .errors import ScenarioError
+from ..common.errors import ScenarioError
 from .ports import parse_port, ports_for, unit_of
 from .scenario import BUILTIN_FMUS, SCHEMES, FmuSpec, Scenario, check_times
-from .ssp import DC, OSP, OURS
+from .ssp_format import DC, OSP, OURS
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -230,7 +230,7 @@ def _member(archive: zipfile.ZipFile, source: str, file: str, el) -> str:
 
 @dataclass
 class _Described:
-    """What :func:`orchestrator.ports.ports_for` needs of an FMU: its model description, by file."""
+    """What :func:`orchestrator.system.ports.ports_for` needs of an FMU: its model description, by file."""
 
     path: Path
     name: str
@@ -317,7 +317,7 @@ def _annotated(el) -> dict:
 
 
 def _written(value, port):
-    """What export-ssp writes for a scenario value through ``port`` (as orchestrator.ssp._values does)."""
+    """What export-ssp writes for a scenario value through ``port`` (as orchestrator.tools.ssp_export._values does)."""
     if isinstance(value, (bool, str)):
         return value
     if port is None or (port.scale == 1.0 and port.offset == 0.0 and port.contract == port.name):
@@ -345,7 +345,7 @@ class _Component:
     connectors: dict             #: connector name -> (kind, SSP type, unit)
     step: float = None           #: its own step (s), or None
     ours: object = None          #: its dc:Component element, if any
-    ports: dict = None           #: FMU variable name -> orchestrator.ports.Port (components with a contract)
+    ports: dict = None           #: FMU variable name -> orchestrator.system.ports.Port (components with a contract)
     parameters: dict = None      #: FMU variable -> value, from the bindings
 
 
@@ -466,7 +466,7 @@ def _check_binding(archive, binding, path: Path, file: str, etree) -> list:
 
 def _component(archive, el, file: str) -> _Component:
     """One FMU component: its file extracted, its model description, connectors, step and our annotation."""
-    from .fmu import FmuFileError, read_fmu_file
+    from ..fmi.fmu import FmuFileError, read_fmu_file
 
     name = el.get("name")
     kind = el.get("type", FMU_TYPE)
@@ -666,7 +666,7 @@ def _spec(comp: _Component, file: str) -> FmuSpec:
 def _without_derived(spec: FmuSpec, initial) -> FmuSpec:
     """Leave out the values export-ssp derived for other tools: the step_size_parameter (the master sets it)
     and the targets of [[initial]] links (the links set them)."""
-    from .values import split_element
+    from ..fmi.values import split_element
 
     targets = {b.split(".", 1)[1] for a, b in initial if b.split(".", 1)[0] == spec.name}
     kept = {k: v for k, v in spec.parameters.items()
@@ -679,7 +679,7 @@ def _without_derived(spec: FmuSpec, initial) -> FmuSpec:
 def _connections(system, by_name: dict, units: _Units, ours, file: str) -> tuple:
     """([(from, to)], {(from, to): (factor, offset)}): every ssd:Connection, output to input, in the master's
     terms (contract names through port maps), each with the transformation it carries (none: identity)."""
-    from .ssp import _connection
+    from .ssp_format import connection
     from .ports import Port
 
     annotated = {}
@@ -725,8 +725,8 @@ def _connections(system, by_name: dict, units: _Units, ours, file: str) -> tuple
         ports = {a.name: {pa.contract: pa}}
         ports.setdefault(b.name, {})[pb.contract] = pb
 
-        def written(transform=None):     # what export-ssp writes for this link (orchestrator.ssp._connection)
-            return _connection(ports, a.name, pa.contract, b.name, pb.contract, transform)[4] or (1.0, 0.0)
+        def written(transform=None):     # what export-ssp writes for this link (orchestrator.system.ssp_format.connection)
+            return connection(ports, a.name, pa.contract, b.name, pb.contract, transform)[4] or (1.0, 0.0)
         if (factor, offset) != written():
             transform = annotated.get((source, target))
             if transform is None or written(transform) != (factor, offset):
@@ -751,7 +751,7 @@ def _times(root, components, ours, stop_time, file: str) -> tuple:
     elif experiment is not None and experiment.get("stopTime") is not None:
         stop = _number(experiment.get("stopTime"), f"{_where(file, experiment)} stopTime")
     else:
-        raise ScenarioError(f"{file}: no ssd:DefaultExperiment stopTime: give --stop-time")
+        raise ScenarioError(f"{file}: no ssd:DefaultExperiment stopTime: give stop_time", argument="stop_time")
     step = None
     if ours is not None and ours.get("stepSize") is not None:
         step = _number(ours.get("stepSize"), f"{_where(file, ours)} stepSize", positive=True)

@@ -3,12 +3,22 @@
 Light on purpose (no numpy, no fmpy): the command line imports it first, so that even an
 interrupt while the heavy modules load is answered properly.
 """
+from __future__ import annotations
+
 from pathlib import Path
 
 
 class ScenarioError(ValueError):
     """A scenario, an argument or an FMU's fit to its role is wrong; the message names the key and the value.
-    Exit status 2: the run did not start."""
+    Exit status 2: the run did not start.
+
+    ``argument``: the keyword argument of :func:`orchestrator.run` the message is about (``"stop_time"``), if
+    any. Library messages speak of it by that name; the command line shows its flag instead
+    (:func:`orchestrator.cli.refusal`)."""
+
+    def __init__(self, *args, argument: str | None = None):
+        super().__init__(*args)
+        self.argument = argument
 
 
 class InitialisationError(ScenarioError):

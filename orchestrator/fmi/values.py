@@ -15,7 +15,7 @@ import itertools
 import math
 import re
 
-from .errors import ValueTypeError
+from ..common.errors import ValueTypeError
 
 FLOAT_TYPES = frozenset({"Real", "Float64", "Float32"})
 INTEGER_RANGES = {
@@ -93,7 +93,7 @@ def coerce(kind: str, value, where: str):
     Floats take numbers (not booleans); integers take integers, integral floats and decimal strings
     (for values beyond TOML's int64), within the type's range; Booleans take true/false, 0/1 and
     their strings; Strings take text; Binary takes bytes or a hex string. Raises TypeError naming
-    ``where``, the value and the type (:class:`~orchestrator.errors.ValueTypeError`, a TypeError and a
+    ``where``, the value and the type (:class:`~orchestrator.common.errors.ValueTypeError`, a TypeError and a
     ScenarioError: exit status 2).
     """
     if kind in FLOAT_TYPES:

@@ -17,11 +17,13 @@ from components.stepping import whole_steps
 from fmus import BUILT_IN as BUILTIN_FMUS
 
 from .contracts import CONTRACTS
-from .errors import ScenarioError
+from ..common.errors import ScenarioError
 from .ports import parse_ports
 from .reading import check_numbers, parse_float, scenario_kind, shown, toml_text
 
-DEFAULT_SCENARIO = Path(__file__).resolve().parent / "scenarios" / "star.toml"
+SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
+"""The built-in scenarios: ``orchestrator/scenarios/NAME.toml``."""
+DEFAULT_SCENARIO = SCENARIO_DIR / "star.toml"
 SCHEMES = ("gauss_seidel", "jacobi")
 """``[master].scheme``: Gauss-Seidel in dependency order (ours, the default), or Jacobi (libcosim's: every FMU
 steps on the outputs of the last communication point)."""
@@ -350,13 +352,13 @@ def read_toml(path, what: str) -> dict:
 
 def load_scenario(path=None, stop_time=None) -> Scenario:
     """The scenario at ``path`` (default: the paper's star), read by its kind (:func:`scenario_kind`): a TOML
-    file, an SSP archive (:func:`orchestrator.ssp_in.read_ssp`), an OSP system structure
-    (:func:`orchestrator.osp.read_osp`) or one FMU run alone on its DefaultExperiment
-    (:func:`orchestrator.one_fmu.fmu_scenario`). ``stop_time`` (s), if given, replaces the file's."""
+    file, an SSP archive (:func:`orchestrator.system.ssp_read.read_ssp`), an OSP system structure
+    (:func:`orchestrator.system.osp.read_osp`) or one FMU run alone on its DefaultExperiment
+    (:func:`orchestrator.system.one_fmu.fmu_scenario`). ``stop_time`` (s), if given, replaces the file's."""
     path = Path(path) if path is not None else DEFAULT_SCENARIO
     kind = scenario_kind(path)
     if kind == "ssp":
-        from .ssp_in import read_ssp
+        from .ssp_read import read_ssp
         return read_ssp(path, stop_time)
     if kind == "osp":
         from .osp import read_osp

@@ -28,7 +28,7 @@ The importer's part of FMI 2.0 (section 3.1), over each communication step [t, t
   goes to event mode at t, gets it, updates its discrete states and goes back.
 
 :class:`Fmu3ModelExchange` is the same for FMI 3.0 (fmi3UpdateDiscreteStates,
-fmi3GetContinuousStateDerivatives), over :class:`orchestrator.fmu3.Fmu3`'s typed access.
+fmi3GetContinuousStateDerivatives), over :class:`orchestrator.fmi.fmu3.Fmu3`'s typed access.
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ import math
 
 from fmpy.fmi2 import FMU2Model
 
-from .errors import FmuTerminated
+from ..common.errors import FmuTerminated
 from .fmu import _FATAL, Fmu, FmuError
 from .fmu3 import Fmu3
 

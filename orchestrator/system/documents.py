@@ -1,7 +1,7 @@
-"""A scenario as the TOML document :func:`orchestrator.scenario.parse_scenario` reads back (:func:`scenario_document`).
+"""A scenario as the TOML document :func:`orchestrator.system.scenario.parse_scenario` reads back (:func:`scenario_document`).
 
 What a sweep runs when its ``scenario =`` is an SSP archive or an OSP system structure: every
-run's scenario is a TOML document (orchestrator.sweep). FMU files are absolute paths (an
+run's scenario is a TOML document (orchestrator.tools.sweep). FMU files are absolute paths (an
 archive's are its cached copies, with ``built_in`` naming which of our FMUs each one is), vectors
 stay as their element names (``"Kp[1]" = 75.0``), each connection's transformation is its
 ``factor`` and ``offset``.

@@ -4,7 +4,7 @@ The master produces one row per communication point (every output of every FMU,
 in scenario order). A :class:`Recorder` collects the rows and hands them on every
 :data:`CHUNK` rows as numpy arrays to its observers, so nothing holds the whole run
 unless an observer chooses to (:class:`MemoryObserver`, for short runs driven from
-Python). The command line streams to disk with :class:`CsvWriter` and computes its
+Python). The command line streams to disk with :class:`orchestrator.outputs.results_csv.CsvWriter` and computes its
 metrics and plot data from the same chunks, so memory stays flat however long the
 run (docs/reliability.md).
 
@@ -18,11 +18,8 @@ whose signals it cannot find.
 from __future__ import annotations
 
 import contextlib
-import struct
-import tempfile
 from array import array
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -49,7 +46,7 @@ class Recorder:
 
     def __init__(self, observers, chunk: int = CHUNK, guard=contextlib.nullcontext):
         """``guard()``: a context manager around each chunk handed on during the run (the master's
-        :meth:`~orchestrator.process.InterruptHolder.deferred`, so that a Ctrl-C never lands between
+        :meth:`~orchestrator.common.process.InterruptHolder.deferred`, so that a Ctrl-C never lands between
         two observers: every one of them gets every chunk)."""
         self.observers = list(observers)
         self._guard = guard
@@ -78,7 +75,7 @@ class Recorder:
         """``steps``: the number of master steps the run will take (rows = steps + 1);
         ``fmu_steps``: {instance: its communication step, s}; ``kinds``: each column's FMI type (None: all
         Reals). A row with a column that is not a float goes to the observers as an object array."""
-        from .values import is_float
+        from ..fmi.values import is_float
 
         self._width = len(names)
         self._typed = kinds is not None and not all(is_float(k) for k in kinds)
@@ -187,84 +184,3 @@ def _numeric(data: np.ndarray) -> np.ndarray:
     if all(isinstance(v, float) or (isinstance(v, int) and abs(v) <= 2**53) for v in flat):
         return data.astype(float)
     return data
-
-
-def typed_csv_lines(t, rows) -> str:
-    """Rows of any types as CSV text (:func:`orchestrator.values.to_text`): floats in repr, integers exactly,
-    Booleans 0/1, Strings as CSV fields, Binary as hex."""
-    from .values import to_text
-
-    return "".join(",".join([repr(ti)] + [to_text(v) for v in row]) + "\n" for ti, row in zip(t.tolist(), rows))
-
-
-def csv_header(names) -> str:
-    """The header line: ``time`` and the column names, each quoted where CSV needs it (``"m.A[1,2]"``)."""
-    from .values import csv_field
-
-    return ",".join(["time"] + [csv_field(n) for n in names]) + "\n"
-
-
-class CsvWriter:
-    """Streams rows to a CSV file: ``time`` then one column per signal, floats in shortest repr.
-
-    Writes every ``every``-th step (the output interval over the master step) and,
-    at the end or on a failure, the last row produced if it was not written yet.
-
-    Formatting floats as text costs about 12 us a row of 28 signals, a third of a step
-    of the whole co-simulation, so a second process (:mod:`orchestrator.csv_pipe`, which
-    imports nothing but the standard library and so starts at once) formats and writes, fed
-    the raw float64 rows through a pipe, and the run goes on meanwhile on the other core.
-    It ignores Ctrl-C and writes everything it was sent, also when this process dies.
-    """
-
-    def __init__(self, path, every: int = 1):
-        self.path, self.every = Path(path), int(every)
-        self._proc = None
-        self._last = None
-
-    def start(self, names, steps, fmu_steps):
-        import subprocess
-        import sys
-
-        self._err = tempfile.TemporaryFile()
-        self._proc = subprocess.Popen([sys.executable, "-c", "from orchestrator.csv_pipe import main; main()",
-                                       str(self.path)], stdin=subprocess.PIPE,
-                                      stdout=subprocess.DEVNULL, stderr=self._err)
-        try:        # a pipe that holds a whole chunk: the run does not wait while the writer formats
-            import fcntl
-            fcntl.fcntl(self._proc.stdin.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
-        except (ImportError, OSError):
-            pass
-        self._send(csv_header(names).encode())
-
-    def _send(self, data: bytes):
-        try:
-            self._proc.stdin.write(struct.pack("<q", len(data)) + data)
-        except BrokenPipeError:
-            self._proc.wait()
-            raise RuntimeError(f"the process writing {self.path} died: {self._errors()}") from None
-
-    def _errors(self) -> str:
-        self._err.seek(0)
-        return self._err.read().decode(errors="replace").strip()[-2000:] or f"exit status {self._proc.returncode}"
-
-    def _write(self, t, rows):
-        if rows.dtype == object:     # typed columns: formatted here, sent as text
-            self._send(struct.pack("<qq", -1, 0) + typed_csv_lines(t, rows).encode())
-            return
-        block = np.column_stack([t, rows]).astype("<f8")
-        self._send(struct.pack("<qq", *block.shape) + block.tobytes())
-
-    def chunk(self, k, t, rows):
-        keep = k % self.every == 0
-        if keep.any():
-            self._write(t[keep], rows[keep])
-        self._last = (bool(keep[-1]), t[-1:], rows[-1:])
-
-    def finish(self, complete):
-        if self._last is not None and not self._last[0]:
-            self._write(self._last[1], self._last[2])
-        if self._proc is not None:
-            self._proc.stdin.close()
-            if self._proc.wait() != 0:
-                raise RuntimeError(f"the process writing {self.path} failed: {self._errors()}")

@@ -4,7 +4,7 @@
   SHA-256 of the file (a changed file is a new key, so a new extraction). The extraction is made
   in a temporary folder inside the cache and renamed into place, so a folder under its key is
   always complete, also when two processes extract the same file at once. Only for FMUs whose
-  policy shares one extraction per process (pythonfmu's: :mod:`orchestrator.policy`); their
+  policy shares one extraction per process (pythonfmu's: :mod:`orchestrator.fmi.policy`); their
   own Python code compiles into the extraction once, not on every run.
 
 The folder is ``$DELTA_COSIM_CACHE`` if set, else ``$XDG_CACHE_HOME/delta-cosim``, else

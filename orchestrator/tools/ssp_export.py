@@ -17,7 +17,7 @@ What the scenario carries becomes SSP:
   file with ``<ssd:ParameterBinding source="resources/<instance>.ssv"/>``, the form
   libcosim reads (its parser, ``ssp_parser.cpp``, also takes inline
   ``ssd:ParameterValues``);
-* port maps (:mod:`orchestrator.ports`) become connections to the FMU's own variable
+* port maps (:mod:`orchestrator.system.ports`) become connections to the FMU's own variable
   names with an ``ssc:LinearTransformation`` (target = factor * source + offset) where the
   units or a scale and offset differ; parameters and initial values are converted;
 * a connection's own linear transformation (``[[connections]] factor``, ``offset``) is
@@ -28,14 +28,14 @@ What the scenario carries becomes SSP:
   (libcosim crashes without a step); each component's own step is an OSP
   ``StepSizeHint``, which libcosim turns into its step-size decimation factor;
 * what SSP cannot say goes into annotations of our own (``type="org.delta-cosim"``, namespace
-  :data:`DC`), which other tools ignore as SSP requires: at the top level (``dc:Scenario``) the
+  :data:`orchestrator.system.ssp_format.DC`), which other tools ignore as SSP requires: at the top level (``dc:Scenario``) the
   base step, the scheme and loop settings, the ``[[initial]]`` links and ``[metrics]``; in
   each component (``dc:Component``) which of our FMUs it is, its contract, port maps,
   ``step_size_parameter`` and the parameters as the scenario gives them (names and SI).
-  :mod:`orchestrator.ssp_in` reads them back, so that ``delta-cosim run`` on the archive
+  :mod:`orchestrator.system.ssp_read` reads them back, so that ``delta-cosim run`` on the archive
   gives the scenario's results to the last bit.
 
-Refused with a :class:`~orchestrator.errors.ScenarioError` naming the instance: a Model
+Refused with a :class:`~orchestrator.common.errors.ScenarioError` naming the instance: a Model
 Exchange FMU or one without co-simulation, an FMI 3.0 FMU (libcosim and fmpy.ssp run FMI
 1.0/2.0 co-simulation FMUs only), an Enumeration parameter, and whatever our master refuses
 (steps that are not whole multiples, unknown names, wrong causalities).
@@ -56,26 +56,14 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .contracts import CONTRACTS, SI_UNITS
-from .errors import ScenarioError
-from .fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
-from .master import _initial_order, _pairs, _parameters, _transformed_links, _wire, fmu_steps
-from .ports import MappedFmu, Port, ports_for, unit_of
-from .scenario import Scenario
+from ..system.contracts import CONTRACTS, SI_UNITS
+from ..common.errors import ScenarioError
+from ..fmi.fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
+from ..cosim.master import _initial_order, _pairs, _parameters, _transformed_links, _wire, fmu_steps
+from ..system.ports import MappedFmu, ports_for, unit_of
+from ..system.scenario import Scenario
+from ..system.ssp_format import NAMESPACES, OSP, OURS, connection, port_named
 
-NAMESPACES = {
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
-    "dc": "urn:delta-cosim:ssp:1",
-}
-"""The prefixes are written literally: libcosim's parser (boost property_tree) matches ``ssd:``, ``ssc:``,
-``ssv:`` and ``osp:`` as text, not by namespace."""
-OSP = "com.opensimulationplatform"
-DC = NAMESPACES["dc"]
-OURS = "org.delta-cosim"
-"""The type of our annotations, and their namespace."""
 SYSTEM_SSV = "resources/parameters.ssv"
 _SSV_TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -109,8 +97,8 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
     FMU names to files. Raises ScenarioError naming what cannot be exported."""
     out = Path(out)
     if out.suffix != ".ssp":
-        raise ScenarioError(f"--out {out}: the archive's name must end in .ssp (libcosim tells an archive from "
-                            f"a folder by it)")
+        raise ScenarioError(f"out {out}: the archive's name must end in .ssp (libcosim tells an archive from "
+                            f"a folder by it)", argument="out")
     with contextlib.ExitStack() as stack:
         files = {spec.name: _fmu_file(scenario, spec, fmu_paths) for spec in scenario.fmus}
         fmus, ports = {}, {}
@@ -127,7 +115,7 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
                                  _values(scenario, spec, fmus[spec.name], ports[spec.name], steps[spec.name],
                                          {y: v for (ib, y), v in linked.items() if ib == spec.name}))
                        for spec in scenario.fmus)
-    connections = [_connection(ports, ia, x, ib, y, transformed.get((ia, x, ib, y))) for ia, x, ib, y in links]
+    connections = [connection(ports, ia, x, ib, y, transformed.get((ia, x, ib, y))) for ia, x, ib, y in links]
     members = {"SystemStructure.ssd": _xml(_ssd(scenario, fmus, ports, components, connections, transformed))}
     members.update({_ssv_name(c.name): _xml(_ssv(c.name, c.values)) for c in components if c.values})
     fmpy_values = _fmpy_values(fmus, components)
@@ -174,10 +162,6 @@ def _mapped(scenario: Scenario, spec, fmu):
     return seen, {p.contract: p for p in ports}
 
 
-def _port(ports: dict, name: str) -> Port:
-    return ports.get(name) or Port(name, name)
-
-
 def _initial_values(scenario: Scenario, fmus: dict, steps: dict, initial) -> dict:
     """{(target instance, variable): value in SI} of the ``[[initial]]`` links, as our master passes them:
     every FMU a link starts from (and those its own initial inputs come from) is instantiated, given its
@@ -218,7 +202,7 @@ def _values(scenario: Scenario, spec, fmu, ports: dict, step: float, linked: dic
     """{FMU variable: (SSV type, value)}: the parameters and initial values our master sets, in FMU units."""
     out = {}
     for key, value in {**_parameters(spec, step), **linked}.items():
-        p = _port(ports, key)
+        p = port_named(ports, key)
         var = fmu.variable(key)
         kind = var.type
         where = f"{scenario.source}: [fmus.{spec.name}] {key}"
@@ -239,22 +223,6 @@ def _values(scenario: Scenario, spec, fmu, ports: dict, step: float, linked: dic
             raise ScenarioError(f"{where} is a String, got {value!r}")
         out[p.name] = (kind, int(value) if kind == "Integer" else value)
     return out
-
-
-def _connection(ports: dict, ia: str, x: str, ib: str, y: str, transform=None) -> tuple:
-    """(start element, start connector, end element, end connector, (factor, offset) or None).
-
-    Our master reads SI = s_a * a + o_a from the source and writes b = (SI - o_b) / s_b, so
-    b = (s_a / s_b) * a + (o_a - o_b) / s_b: SSP's LinearTransformation from source to target.
-    With the connection's own transformation SI_b = F * SI_a + O (``transform``: (F, O)),
-    b = (F s_a / s_b) * a + (F o_a + O - o_b) / s_b."""
-    pa, pb = _port(ports[ia], x), _port(ports[ib], y)
-    if transform is None:
-        factor, offset = pa.scale / pb.scale, (pa.offset - pb.offset) / pb.scale
-    else:
-        f, o = transform
-        factor, offset = f * pa.scale / pb.scale, (f * pa.offset + o - pb.offset) / pb.scale
-    return ia, pa.name, ib, pb.name, None if (factor == 1.0 and offset == 0.0) else (factor, offset)
 
 
 def _archive_names(files: dict) -> dict:
@@ -295,7 +263,7 @@ def _connector_units(scenario: Scenario, fmus: dict, ports: dict) -> dict:
     for spec in scenario.fmus:
         for variable in CONTRACTS.get(spec.contract, {}).values():
             for element in variable.elements:
-                units[spec.name, _port(ports[spec.name], element).name] = variable.unit
+                units[spec.name, port_named(ports[spec.name], element).name] = variable.unit
         for var in fmus[spec.name].md.modelVariables:
             if unit_of(var):
                 units[spec.name, var.name] = unit_of(var)
@@ -366,7 +334,7 @@ def _ssd(scenario: Scenario, fmus: dict, ports: dict, components, connections, t
     return root
 
 
-# --- our annotations: what SSP cannot say (read back by orchestrator.ssp_in) -----------------------------------
+# --- our annotations: what SSP cannot say (read back by orchestrator.system.ssp_read) -----------------------------------
 
 def _text(value) -> tuple:
     """(type, text) of a scenario value: "bool", "int", "float" or "str"."""

@@ -2,7 +2,7 @@
 
 Two layers, as in fmpy itself: fmpy's raw calls below, and this thin wrapper above,
 which is generic: what differs between exporters (where the FMU is extracted,
-whether its library may be unloaded) comes from a :class:`~orchestrator.policy.LoadPolicy`.
+whether its library may be unloaded) comes from a :class:`~orchestrator.fmi.policy.LoadPolicy`.
 
 * An FMU file that cannot be used (not a zip, no or invalid modelDescription.xml, no
   binary for this platform, a library that fails to load or to instantiate) raises
@@ -24,9 +24,9 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
-from .errors import FmuFileError, FmuTerminated  # noqa: F401  (raised here; importable from here)
+from ..common.errors import FmuFileError, FmuTerminated  # noqa: F401  (raised here; importable from here)
 from .policy import policy_for
-from .process import needs_hard_exit, remove_folder, temporary_folder
+from ..common.process import needs_hard_exit, remove_folder, temporary_folder
 from .values import coerce, element_names, expand_name, flat_index, split_element
 
 
@@ -195,7 +195,7 @@ def _extraction(path: Path, policy) -> tuple:
     """(folder, owned): a shared extraction per file and content, or a new one owned by the caller.
 
     A shared one is reused across runs from our cache folder, keyed by the file's SHA-256
-    (:func:`orchestrator.cache.extraction`; a temporary one when there is no usable cache)."""
+    (:func:`orchestrator.fmi.cache.extraction`; a temporary one when there is no usable cache)."""
     if not policy.share_extraction:
         return _extract(path), True
     st = path.stat()
@@ -219,9 +219,9 @@ def declared_fixed_step(md, interface: str = "co_simulation"):
 
 def open_fmu(path, instance_name: str, interface: str = "", logging_on: bool = True):
     """The right wrapper for the FMU at ``path``: FMI 2.0 co-simulation (:class:`Fmu`), FMI 2.0 model
-    exchange integrated by the master (:class:`orchestrator.fmu_me.ModelExchangeFmu`), FMI 3.0
-    co-simulation (:class:`orchestrator.fmu3.Fmu3`) or model exchange
-    (:class:`orchestrator.fmu_me.Fmu3ModelExchange`). ``interface`` as in :func:`read_fmu_file`."""
+    exchange integrated by the master (:class:`orchestrator.fmi.fmu_me.ModelExchangeFmu`), FMI 3.0
+    co-simulation (:class:`orchestrator.fmi.fmu3.Fmu3`) or model exchange
+    (:class:`orchestrator.fmi.fmu_me.Fmu3ModelExchange`). ``interface`` as in :func:`read_fmu_file`."""
     if interface and interface not in INTERFACES:
         raise ValueError(f"interface = {interface!r} must be one of {list(INTERFACES)}")
     md, members = read_fmu_file(path, interface)
@@ -448,7 +448,7 @@ class Fmu:
 
     def _get_values(self, kind: str, refs: list, count: int) -> list:
         """The ``count`` values of the variables ``refs``, all of FMI type ``kind``, as the master keeps them
-        (orchestrator.values)."""
+        (orchestrator.fmi.values)."""
         name = self._GETTERS.get(kind)
         if name is None:
             raise TypeError(f"FMU '{self.name}': the master cannot read FMI 2.0 {kind} variables")
@@ -471,7 +471,7 @@ class Fmu:
 
     def reader(self, names):
         """A function returning the values of the outputs (or any variables) ``names``, typed
-        (orchestrator.values): Reals through :meth:`real_reader`, others one call per type."""
+        (orchestrator.fmi.values): Reals through :meth:`real_reader`, others one call per type."""
         if self._scalar_floats(names):
             return self.real_reader(names)
         plan = _TypedPlan(self, names)

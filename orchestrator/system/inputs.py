@@ -9,7 +9,7 @@ FMU (contract names go through its port map; an array's element as ``u[2]``). At
 * two rows with the same time mark a step: from that time on, the later row applies;
 * before the first row the first row's values apply, after the last row the last row's.
 
-Cells are read by the input's type (:func:`orchestrator.values.from_text`): integers exactly,
+Cells are read by the input's type (:func:`orchestrator.fmi.values.from_text`): integers exactly,
 Booleans as 0/1/true/false, Strings as text, Binary as hex. Errors name the file, the column
 or the row, and the value.
 """
@@ -20,8 +20,8 @@ import math
 from bisect import bisect_right
 from pathlib import Path
 
-from .errors import ScenarioError
-from .values import from_text, is_float
+from ..common.errors import ScenarioError
+from ..fmi.values import from_text, is_float
 
 
 class InputTable:

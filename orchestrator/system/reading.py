@@ -9,14 +9,14 @@ text, and the numbers TOML gives.
 * :func:`check_numbers` refuses what tomllib gives but no scenario key can use, naming the key: a float
   literal that overflows a 64-bit float (``1e400`` would read as inf) and an integer beyond 64 bits.
 
-Light on purpose (no numpy, no fmpy), like :mod:`orchestrator.errors`.
+Light on purpose (no numpy, no fmpy), like :mod:`orchestrator.common.errors`.
 """
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
-from .errors import ScenarioError
+from ..common.errors import ScenarioError
 
 OSP_FILE = "OspSystemStructure.xml"
 _SUFFIXES = {".toml": "toml", ".fmu": "fmu", ".ssp": "ssp"}

@@ -3,7 +3,7 @@
 The instance is called ``m`` (columns ``m.<name>``, as in a scenario with ``[fmus.m]``).
 Start time: the DefaultExperiment's ``startTime``, else 0; stop time: its ``stopTime``,
 else start + 1 s; communication step: its ``stepSize``, else (stop - start) / 500. Each can
-be overridden; an input file feeds the FMU's inputs (:mod:`orchestrator.inputs`).
+be overridden; an input file feeds the FMU's inputs (:mod:`orchestrator.system.inputs`).
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ def fmu_scenario(path, interface: str = "", stop_time=None, step_size=None, tole
                  input_file=None) -> Scenario:
     """The scenario that runs the FMU at ``path`` alone (times in s; ``tolerance``: relative, model
     exchange). Raises FmuFileError for an unusable file and ScenarioError for bad times or inputs."""
-    from .fmu import read_fmu_file
+    from ..fmi.fmu import read_fmu_file
 
     path = Path(path)
     md, _ = read_fmu_file(path, interface)

@@ -21,8 +21,8 @@ import numpy as np
 from components.cartesian import distance_to_polyline
 from components.stepping import whole_steps
 
-from .errors import ScenarioError
-from .recording import signal_columns
+from ..common.errors import ScenarioError
+from ..cosim.recording import signal_columns
 
 REQUIRED = ("reference", "measured", "torque")
 """The [metrics] keys every metrics run needs; the others are optional."""
@@ -206,7 +206,7 @@ class MetricsObserver(RunMetrics):
 
 
 def compute_metrics(results, spec: dict, mode: str = "", waypoints=None) -> dict:
-    """The metrics of a run held in memory (:class:`~orchestrator.recording.Results`)."""
+    """The metrics of a run held in memory (:class:`~orchestrator.cosim.recording.Results`)."""
     obs = MetricsObserver(spec, results.step_size_s, mode, waypoints)
     obs.start(results.names, len(results.time) - 1, results.fmu_steps_s)
     if len(results.time):
@@ -226,7 +226,7 @@ def reduction_percent(baseline: dict, improved: dict) -> dict:
 def _check_kinds(spec: dict, names, where: str) -> None:
     """Each [metrics] value of the kind its key needs: one signal name (:data:`SIGNALS`), or three names of
     recorded scalar signals (:data:`XYZ`); raises ScenarioError naming the key and the value."""
-    from .reading import shown
+    from ..system.reading import shown
 
     for key in SIGNALS:
         if key in spec and not (isinstance(spec[key], str) and spec[key]):

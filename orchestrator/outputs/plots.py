@@ -5,10 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .recording import signal_columns
+from ..cosim.recording import signal_columns
 
 
-def _plt():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,18 +29,18 @@ TIME_AXES_PIXELS = round((TIME_FIGURE_WIDTH - LEFT - RIGHT) * DPI)
 """Pixel columns across the axes of a figure over time."""
 
 
-def _layout(fig):
+def lay_out(fig):
     width, height = fig.get_size_inches()
     fig.subplots_adjust(left=LEFT / width, right=1 - RIGHT / width, bottom=BOTTOM / height, top=1 - TOP / height,
                         hspace=0.15)
     fig.align_ylabels()
 
 
-def _save(fig, path):
-    _layout(fig)
+def save_figure(fig, path):
+    lay_out(fig)
     # zlib's fastest level: about an eighth off each save, files about a quarter bigger
     fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
-    _plt().close(fig)
+    pyplot().close(fig)
     return Path(path)
 
 
@@ -119,14 +119,14 @@ class PlotData:
         return self.first[:self.used][:, [self.names.index(n) for n in names]]
 
 
-def _run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
+def run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
     """The figures of :func:`run_plots` as [(weight, draw)]: ``draw()`` makes one figure, saves it and
     returns its path; ``weight`` is about what it costs (its axes times its signals), to share them out."""
     out_dir = Path(out_dir)
     figures = []
 
     def path_figure():
-        fig, ax = _plt().subplots(figsize=(5.5, 5))
+        fig, ax = pyplot().subplots(figsize=(5.5, 5))
         p = data.sampled(spec["position"])
         if waypoints is not None:
             w = np.asarray(waypoints)
@@ -137,10 +137,10 @@ def _run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str
         ax.plot(p[:, 0] * 1e3, p[:, 1] * 1e3, lw=1.0, label="platform")
         ax.set(xlabel="x [mm]", ylabel="y [mm]", title=f"End-effector path {label}", aspect="equal")
         ax.legend(fontsize=8)
-        return _save(fig, out_dir / "path.png")
+        return save_figure(fig, out_dir / "path.png")
 
     def joints_figure(name, signals, ylabel, title):
-        fig, axes = _plt().subplots(3, 1, figsize=(TIME_FIGURE_WIDTH, 7), sharex=True)
+        fig, axes = pyplot().subplots(3, 1, figsize=(TIME_FIGURE_WIDTH, 7), sharex=True)
         for k, signal in enumerate(signals):
             t, y = data.envelope(signal)
             y = y * MRAD if signal == "error" else y
@@ -153,16 +153,16 @@ def _run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str
             axes[0].legend(fontsize=8)
         axes[0].set_title(f"{title} {label}")
         axes[-1].set_xlabel("t [s]")
-        return _save(fig, out_dir / name)
+        return save_figure(fig, out_dir / name)
 
     def jerk_figure():
         t, jerk = data.envelope("jerk")
-        fig, ax = _plt().subplots(figsize=(TIME_FIGURE_WIDTH, 3.5))
+        fig, ax = pyplot().subplots(figsize=(TIME_FIGURE_WIDTH, 3.5))
         for j in range(jerk.shape[1]):
             ax.plot(t, jerk[:, j], lw=0.8, label=f"joint {j + 1}")
         ax.set(xlabel="t [s]", ylabel="jerk [rad/s^3]", title=f"Reference jerk {label}")
         ax.legend(fontsize=8)
-        return _save(fig, out_dir / "reference_jerk.png")
+        return save_figure(fig, out_dir / "reference_jerk.png")
 
     if "position" in spec:
         figures.append((2, path_figure))
@@ -179,7 +179,7 @@ def _run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str
 def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
     """Path against the waypoints (Fig. 3), joint tracking (Fig. 4), torques (Fig. 5),
     tracking error (Fig. 6) and reference jerk, from thinned data (:class:`PlotData`)."""
-    return [draw() for _, draw in _run_figures(data, spec, out_dir, waypoints, label)]
+    return [draw() for _, draw in run_figures(data, spec, out_dir, waypoints, label)]
 
 
 class PlotProcess:
@@ -200,7 +200,7 @@ class PlotProcess:
 
         self._err = tempfile.TemporaryFile()
         try:
-            self._proc = subprocess.Popen([sys.executable, "-c", "from orchestrator.plots import _plot_from_pipe; "
+            self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import _plot_from_pipe; "
                                            "_plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                           stderr=self._err)
         except OSError:
@@ -253,11 +253,11 @@ def _plot_from_pipe() -> None:
     import traceback
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _plt()
+    pyplot()
     job = sys.stdin.buffer.read()
     if not job:
         return
-    figures = _run_figures(*pickle.loads(job))
+    figures = run_figures(*pickle.loads(job))
     mine, theirs = _share(figures)
     child = os.fork() if theirs and hasattr(os, "fork") else None
     if child is None:
@@ -292,7 +292,7 @@ def _share(figures) -> tuple:
 def outputs_plot(data: PlotData, out_dir, label: str = "") -> Path:
     """``outputs.png``: every recorded numeric output against time, one panel per FMU instance (a run
     without [metrics]); Strings and Binary are not drawn."""
-    plt = _plt()
+    plt = pyplot()
     groups = {}
     for name in data.names:
         if "." in name:          # recorded outputs, not the signals the plot data derives (error, jerk)
@@ -312,12 +312,12 @@ def outputs_plot(data: PlotData, out_dir, label: str = "") -> Path:
             ax.legend(fontsize=7, ncol=min(drawn, 4))
     axes[0, 0].set_title(f"Recorded outputs {label}".strip())
     axes[-1, 0].set_xlabel("t [s]")
-    return _save(fig, Path(out_dir) / "outputs.png")
+    return save_figure(fig, Path(out_dir) / "outputs.png")
 
 
 def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
     """Overlay of the methods' tracking error and torque per joint ({mode: PlotData})."""
-    plt = _plt()
+    plt = pyplot()
     files = []
     for name, signal, ylabel in (("compare_error.png", "error", "error [mrad]"),
                                  ("compare_torque.png", spec["torque"], "tau [N*m]")):
@@ -331,7 +331,7 @@ def comparison_plots(runs: dict, spec: dict, out_dir) -> list:
         axes[0].legend(fontsize=8)
         axes[0].set_title("Cartesian-only planning vs combined planning")
         axes[-1].set_xlabel("t [s]")
-        files.append(_save(fig, Path(out_dir) / name))
+        files.append(save_figure(fig, Path(out_dir) / name))
     return files
 
 
@@ -341,7 +341,7 @@ def bode_plot(loops, gains, out_path, plant_step=None):
 
     from components.analysis import pid_transfer_functions
 
-    plt = _plt()
+    plt = pyplot()
     fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     h = max(gains.sample_time, plant_step or gains.sample_time)
     w = np.logspace(-1, np.log10(0.8 * np.pi / h), 600)   # up to 80 % of the Nyquist frequency
@@ -360,4 +360,4 @@ def bode_plot(loops, gains, out_path, plant_step=None):
     ax_m.set(ylabel="|L| [dB]", title="Open joint loops L = C P (linearised at the start pose)")
     ax_p.set(xlabel="omega [rad/s]", ylabel="phase [deg]")
     ax_m.legend(fontsize=7, ncol=2)
-    return _save(fig, out_path)
+    return save_figure(fig, out_path)

@@ -20,7 +20,7 @@ parameters; the others keep the scenario's values (else the FMU's start value),
 and sweep.csv shows the value every run used.
 
 Each run is one co-simulation in a fresh Python process (``python -m
-orchestrator.sweep SCENARIO OUT``, :func:`run_main`), started and waited for by a
+orchestrator.tools.sweep SCENARIO OUT``, :func:`run_main`), started and waited for by a
 Dask task (:func:`run_task`): a run that fails, or an FMU that crashes its process,
 cannot touch another run or the worker, and pythonfmu loads its library afresh in
 every run. The FMU files travel as bytes (scattered once to every worker), and the
@@ -49,10 +49,10 @@ from pathlib import Path
 
 from fmus import BUILT_IN
 
-from .errors import ScenarioError
-from .master import CosimError
-from .process import leave, remove_folder, temporary_folder, write_file
-from .scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario, read_toml
+from ..common.errors import ScenarioError
+from ..cosim.master import CosimError
+from ..common.process import leave, remove_folder, temporary_folder, write_file
+from ..system.scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario, read_toml
 
 SPEC_KEYS = ("scenario", "stop_time", "timeout", "grid", "random")
 RANDOM_KEYS = ("samples", "seed")
@@ -261,7 +261,7 @@ def check(spec: SweepSpec, scenario, fmu_files: dict) -> tuple:
     ``fmu_files``: {instance: FMU path}. Returns ({name: the value a run that does not sweep it uses},
     {name: its FMI type}). Raises :class:`ScenarioError` naming the parameter.
     """
-    from .fmu import read_fmu_file
+    from ..fmi.fmu import read_fmu_file
 
     instances = {s.name: s for s in scenario.fmus}
     variables, base, kinds = {}, {}, {}
@@ -298,12 +298,12 @@ def check(spec: SweepSpec, scenario, fmu_files: dict) -> tuple:
 
 def check_fmus(scenario, fmu_files: dict) -> None:
     """Before any run, rather than the same refusal in every run: each FMU file (``fmu_files``: {instance: path})
-    is one this machine can use (:func:`orchestrator.fmu.read_fmu_file`: FmuFileError), and each parameter the
+    is one this machine can use (:func:`orchestrator.fmi.fmu.read_fmu_file`: FmuFileError), and each parameter the
     scenario sets by the FMU variable's own name fits that variable's type (a boolean for a Real, inf for an
     Integer do not: ScenarioError naming the file, the key and the value). Names a port map translates are
     left to the runs."""
-    from .fmu import read_fmu_file
-    from .values import coerce
+    from ..fmi.fmu import read_fmu_file
+    from ..fmi.values import coerce
 
     for spec in scenario.fmus:
         variables = {v.name: v for v in read_fmu_file(fmu_files[spec.name], spec.interface)[0].modelVariables}
@@ -408,7 +408,7 @@ def _crash(code: int, stderr: str) -> str:
 def run_task(index: int, document: dict, fmus: dict, timeout=None) -> dict:
     """The Dask task of one run: write the FMUs (``fmus``: {file name: bytes}) and the run's scenario
     (``document``: built-in FMUs by name, other FMUs by file name) into a temporary folder of its own,
-    run ``python -m orchestrator.sweep`` there and wait for it (at most ``timeout`` s), then remove the folder.
+    run ``python -m orchestrator.tools.sweep`` there and wait for it (at most ``timeout`` s), then remove the folder.
 
     Returns {"index", "exit_code", "status" ("ok" or the one-line error), "metrics" (metrics.json, or None),
     "wall_time_s" (the whole run: process start to exit), "host"}. Never raises for a failed run.
@@ -422,7 +422,7 @@ def run_task(index: int, document: dict, fmus: dict, timeout=None) -> dict:
         scenario = folder / "scenario.toml"
         scenario.write_text(toml_text(document))
         out = folder / "out"
-        cmd = [sys.executable, "-m", "orchestrator.sweep", str(scenario), str(out)]
+        cmd = [sys.executable, "-m", __spec__.name, str(scenario), str(out)]
         t0 = time.perf_counter()
         try:
             proc = subprocess.run(cmd, cwd=folder, stdin=subprocess.DEVNULL, capture_output=True, text=True,
@@ -449,22 +449,22 @@ def run_task(index: int, document: dict, fmus: dict, timeout=None) -> dict:
 
 
 def run_main(argv=None) -> int:
-    """The run's process: ``python -m orchestrator.sweep SCENARIO OUT``; our FMUs are ``<name>.fmu`` beside SCENARIO.
+    """The run's process: ``python -m orchestrator.tools.sweep SCENARIO OUT``; our FMUs are ``<name>.fmu`` beside SCENARIO.
 
     Writes OUT/metrics.json (exit 0), or OUT/error.txt: 1 the co-simulation failed, 2 the scenario or an FMU
     was refused, 130 interrupted. Metrics as ``delta-cosim run`` computes them; no plots, and results.csv
     keeps the first and last rows only (the metrics use every step).
     """
-    from .cli import _run_one
-    from .fmu import FmuFileError
+    from .run_folder import run_into_folder
+    from ..fmi.fmu import FmuFileError
 
     scenario_path, out = (sys.argv[1:] if argv is None else argv)
     out = Path(out)
     try:
         scenario = load_scenario(scenario_path)
         paths = {name: Path(scenario_path).parent / f"{name}.fmu" for name in scenario.built_in}
-        _run_one(scenario, paths, out, "run", scenario.stop_time - scenario.start_time, plots=False)
-    except CosimError as exc:   # _run_one wrote error.txt
+        run_into_folder(scenario, paths, out, "run", scenario.stop_time - scenario.start_time, plots=False)
+    except CosimError as exc:   # run_into_folder wrote error.txt
         return 130 if exc.interrupted else 1
     except (ScenarioError, FmuFileError, FileNotFoundError) as exc:
         out.mkdir(parents=True, exist_ok=True)
@@ -547,9 +547,9 @@ def sweep_plot(table: SweepTable, kinds: dict, path: Path) -> Path:
     as categories. Failed runs are red crosses along the bottom, at their parameter value."""
     from matplotlib.transforms import blended_transform_factory
 
-    from .plots import _plt, _save
+    from ..outputs.plots import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     names = list(table.names)
     rows_all = [r for _, r in sorted(table.rows.items())]
     fig, axes = plt.subplots(len(PLOTTED), len(names), figsize=(3.6 * len(names) + 0.6, 6.0), squeeze=False)
@@ -587,14 +587,14 @@ def sweep_plot(table: SweepTable, kinds: dict, path: Path) -> Path:
     failed = len(table.failed)
     fig.suptitle(f"Sweep: {len(rows_all) - failed} runs ok" +
                  (f", {failed} failed (red crosses)" if failed else ""))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 class SweepProgress:
-    """Runs done / total on stderr, in the style of :class:`orchestrator.cli.Progress`; each failure on a line."""
+    """Runs done / total on stderr, in the style of :class:`orchestrator.outputs.progress.Progress`; each failure on a line."""
 
     def __init__(self, total: int, stream=None):
-        from .cli import Progress
+        from ..outputs.progress import Progress
 
         self.bar = Progress("sweep", stream)
         self.total, self.done, self.failed = total, 0, 0
@@ -635,13 +635,13 @@ class Prepared:
 def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     """Build our FMUs, check the spec against the scenario and the FMUs, and make every run's scenario
     (each one parsed as a scenario, so a bad one stops the sweep before any run)."""
-    from .cli import _fmu_paths
-    from .reading import scenario_kind
-    from .scenario import load_scenario
-    from .documents import scenario_document
+    from .prepare import built_fmus
+    from ..system.reading import scenario_kind
+    from ..system.scenario import load_scenario
+    from ..system.documents import scenario_document
 
     scenario = load_scenario(spec.scenario)    # a TOML file, an SSP archive or an OSP system structure
-    built = _fmu_paths(fmu_dir, scenario)
+    built = built_fmus(fmu_dir, scenario)
     where = {s.name: Path(built[s.fmu]) if s.fmu in built else Path(s.fmu) for s in scenario.fmus}
     check_fmus(scenario, where)
     base, kinds = check(spec, scenario, where)

@@ -1,0 +1,38 @@
+"""What a scenario needs before it runs: our FMUs that it names, built where needed, and our planner's settings."""
+from __future__ import annotations
+
+import sys
+
+from ..common.errors import ScenarioError
+
+
+def built_fmus(fmu_dir, scenario) -> dict:
+    """{name: path} of our FMUs that the scenario uses (``scenario.built_in``), built in ``fmu_dir`` if missing
+    or older than their sources; one that cannot be built here (its extra is not installed) is a
+    :class:`~orchestrator.common.errors.ScenarioError` naming the extra."""
+    from fmus.build import ensure_fmus, unavailable
+
+    for name in scenario.built_in:
+        why = unavailable(name)
+        if why is not None:
+            raise ScenarioError(f"{scenario.source}: {why}")
+
+    def announce(names):
+        print(f"delta-cosim: building {', '.join(names)} in {fmu_dir} (missing, or older than their sources)",
+              file=sys.stderr, flush=True)
+    return ensure_fmus(fmu_dir, scenario.built_in, announce)
+
+
+def planner_settings(scenario):
+    """The scenario's settings of our planner (None for another planner or invalid settings:
+    the planner's own initialisation reports those)."""
+    from components.parameters import ParameterError
+    from components.planner import PlannerSettings
+
+    spec = next((s for s in scenario.fmus if s.name == "planner"), None)
+    if spec is None or spec.model != "DeltaPlanner":     # ours by name, or an archive's copy of ours
+        return None
+    try:
+        return PlannerSettings.from_parameters(spec.parameters)
+    except (ParameterError, TypeError, ValueError, ArithmeticError):
+        return None
