@@ -41,7 +41,7 @@ from components.planner import PlannerSettings
 from fmus.build import ensure_fmus
 from orchestrator.cosim.master import run
 from orchestrator.common.process import leave
-from orchestrator.system.scenario import load_scenario
+from orchestrator.system.load import load_scenario
 from orchestrator.cosim.timing import Timer
 
 ROOT = Path(__file__).resolve().parent.parent

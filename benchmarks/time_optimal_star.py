@@ -93,7 +93,7 @@ def cosimulate(args, cycle):
     from fmus.build import ensure_fmus
     from orchestrator.cosim.master import run
     from orchestrator.outputs.metrics import compute_metrics
-    from orchestrator.system.scenario import load_scenario
+    from orchestrator.system.load import load_scenario
 
     limits = {f"{name}[{j}]": value for name, value in (("max_velocity", args.velocity),
                                                         ("max_acceleration", args.acceleration),

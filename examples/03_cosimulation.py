@@ -10,7 +10,7 @@ import numpy as np
 from fmus.build import ensure_fmus
 from orchestrator.cosim.master import run
 from orchestrator.common.process import leave
-from orchestrator.system.scenario import load_scenario
+from orchestrator.system.load import load_scenario
 
 
 def main(stop_time: float = 10.0, fmu_dir="build/fmus"):

@@ -9,7 +9,8 @@ from pathlib import Path
 from .common.errors import CosimError, FmuFileError, ScenarioError
 from .common.process import leave, write_file
 from .system.reading import scenario_kind
-from .system.scenario import DEFAULT_SCENARIO, load_scenario
+from .system.load import load_scenario
+from .system.scenario import DEFAULT_SCENARIO
 from .tools.prepare import built_fmus
 from .tools.run_folder import run_into_folder
 

@@ -52,7 +52,8 @@ from fmus import BUILT_IN
 from ..common.errors import ScenarioError
 from ..cosim.master import CosimError
 from ..common.process import leave, remove_folder, temporary_folder, write_file
-from ..system.scenario import DEFAULT_SCENARIO, load_scenario, parse_scenario, read_toml
+from ..system.load import load_scenario
+from ..system.scenario import DEFAULT_SCENARIO, parse_scenario, read_toml
 
 SPEC_KEYS = ("scenario", "stop_time", "timeout", "grid", "random")
 RANDOM_KEYS = ("samples", "seed")
@@ -637,7 +638,7 @@ def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     (each one parsed as a scenario, so a bad one stops the sweep before any run)."""
     from .prepare import built_fmus
     from ..system.reading import scenario_kind
-    from ..system.scenario import load_scenario
+    from ..system.load import load_scenario
     from ..system.documents import scenario_document
 
     scenario = load_scenario(spec.scenario)    # a TOML file, an SSP archive or an OSP system structure

@@ -15,7 +15,7 @@ from components.pid import PIDGains, PIDState, pid_step
 from components.planner import PlannerSettings
 from orchestrator.fmi.fmu import Fmu
 from orchestrator.cosim.master import run
-from orchestrator.system.scenario import load_scenario
+from orchestrator.system.load import load_scenario
 
 H = 5e-4
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731

@@ -13,7 +13,8 @@ from components.parameters import RobotParameters
 from components.pid import PIDGains
 from orchestrator.cli import main
 from orchestrator.cosim.master import ContractError, CosimError, run
-from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from orchestrator.system.load import load_scenario
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError
 
 
 @pytest.fixture(scope="module")

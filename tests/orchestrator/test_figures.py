@@ -7,7 +7,7 @@ from orchestrator.outputs import plots
 from orchestrator.cli import main
 from orchestrator.tools.run_folder import recording_observers
 from orchestrator.cosim.master import run
-from orchestrator.system.scenario import load_scenario
+from orchestrator.system.load import load_scenario
 
 
 def _outside(fig) -> list:

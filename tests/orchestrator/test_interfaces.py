@@ -6,7 +6,8 @@ import pytest
 from orchestrator.cli import main
 from orchestrator.fmi.fmu_me import DEFAULT_TOLERANCE
 from orchestrator.cosim.master import CosimError, run
-from orchestrator.system.scenario import DEFAULT_SCENARIO, load_scenario
+from orchestrator.system.load import load_scenario
+from orchestrator.system.scenario import DEFAULT_SCENARIO
 
 
 @pytest.fixture(scope="module")

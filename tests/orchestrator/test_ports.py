@@ -9,7 +9,8 @@ from fmu_edit import copy_fmu
 
 from orchestrator.cli import main
 from orchestrator.cosim.master import ContractError, run
-from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from orchestrator.system.load import load_scenario
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError
 
 VENDOR_OPTIONS = dict(canHandleVariableCommunicationStepSize=False, canGetAndSetFMUstate=False,
                       canSerializeFMUstate=False)

@@ -25,7 +25,7 @@ from components.planner import PlannerSettings
 from orchestrator.cli import main
 from orchestrator.common.errors import ScenarioError
 from orchestrator.cosim.master import run
-from orchestrator.system.scenario import load_scenario
+from orchestrator.system.load import load_scenario
 from orchestrator.tools.ssp_export import SYSTEM_SSV, export_ssp
 
 HERE = Path(__file__).resolve().parent

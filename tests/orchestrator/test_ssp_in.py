@@ -15,7 +15,7 @@ import pytest
 from components.planner import PlannerSettings
 from orchestrator.cli import main
 from orchestrator.common.errors import ScenarioError
-from orchestrator.system.scenario import load_scenario
+from orchestrator.system.load import load_scenario
 from orchestrator.system.ssp_read import read_ssp
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -14,7 +14,8 @@ import pytest
 from components.pid import PAPER_KP
 from orchestrator.tools import sweep
 from orchestrator.cli import main
-from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from orchestrator.system.load import load_scenario
+from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError
 
 pytest.importorskip("distributed")
 
