@@ -55,7 +55,7 @@ def step_cost(model, steps=1000):
 
 
 def fmu_cost(path, steps=1000):
-    from orchestrator.fmi.fmu import Fmu
+    from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
     theta = inverse_kinematics(P, POSES[0])
     tau = list(holding_torque(PU, theta) * 1e3)

@@ -35,7 +35,7 @@ from fmus.build import ensure_fmus  # noqa: E402
 SEED, COUNT = 20261213, 1000
 CYCLES = r"""
 import gc, sys
-from orchestrator.fmi.fmu import Fmu
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 def rss():
     with open("/proc/self/status") as fh:
         return next(int(l.split()[1]) for l in fh if l.startswith("VmRSS:"))

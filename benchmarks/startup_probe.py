@@ -11,7 +11,7 @@ SPAWN_TIME is the parent's time.time() just before it started this process. Prin
 - then what the run calls, wrapped here around the functions it looks up at call time: the
   FMUs' freshness check (fmus.build.ensure_fmus), the recording set-up
   (orchestrator.tools.run_folder.recording_observers), opening the FMU files (orchestrator.cosim.master.open_fmu),
-  instantiating them (Fmu.instantiate: the extraction, orchestrator.fmi.fmu._extraction, the library
+  instantiating them (FmuBase.instantiate: the extraction, orchestrator.fmi.files.extraction_folder, the library
   and the slave's own imports), initialisation (orchestrator.cosim.master._initialise minus those),
   the loop (the rest of orchestrator.cosim.master.run), the plots (what is left to wait for of the
   process drawing them, orchestrator.outputs.plots.PlotProcess.run_plots, or drawing them here where
@@ -29,7 +29,8 @@ T0 = time.perf_counter()
 import fmus.build  # noqa: E402
 import orchestrator.cli as cli  # noqa: E402
 import orchestrator.tools.run_folder as run_folder  # noqa: E402
-import orchestrator.fmi.fmu  # noqa: E402
+import orchestrator.fmi.base  # noqa: E402
+import orchestrator.fmi.files  # noqa: E402
 import orchestrator.cosim.master  # noqa: E402
 import orchestrator.outputs.plots  # noqa: E402
 
@@ -54,8 +55,8 @@ def main(out_dir, fmu_dir, spawn):
     # the plots: drawn by a second process (PlotProcess.run_plots waits for it), or here (run_plots)
     plots = getattr(orchestrator.outputs.plots, "PlotProcess", orchestrator.outputs.plots)
     for owner, name, key in ((fmus.build, "ensure_fmus", "freshness"), (run_folder, "recording_observers", "recording_setup"),
-                             (orchestrator.cosim.master, "open_fmu", "open"), (orchestrator.fmi.fmu.Fmu, "instantiate", "instantiate"),
-                             (orchestrator.fmi.fmu, "_extraction", "extraction"),
+                             (orchestrator.cosim.master, "open_fmu", "open"), (orchestrator.fmi.base.FmuBase, "instantiate", "instantiate"),
+                             (orchestrator.fmi.files, "extraction_folder", "extraction"),
                              (orchestrator.cosim.master, "_initialise", "initialise"), (orchestrator.cosim.master, "run", "run"),
                              (plots, "run_plots", "plots")):
         wrap(owner, name, key)

@@ -161,7 +161,7 @@ def _comparison_table(metrics, reduction) -> str:
 def _own_steps(scenario, instances, fmu_dir) -> list:
     """The instances' communication steps (s) (:meth:`FmuSpec.step`); FMU files are read (and ours
     built) only for an instance whose step the scenario does not give."""
-    from .fmi.fmu import declared_fixed_step, read_fmu_file
+    from .fmi.files import declared_fixed_step, read_fmu_file
 
     paths, steps = None, []
     for instance in instances:

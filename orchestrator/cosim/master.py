@@ -48,8 +48,9 @@ import numpy as np
 from components.stepping import same_step, whole_steps
 
 from ..system.contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
-from ..common.errors import CosimError, FmuTerminated, InitialisationError
-from ..fmi.fmu import FmuError, FmuFileError, open_fmu
+from ..common.errors import CosimError, FmuFileError, FmuTerminated, InitialisationError
+from ..fmi.base import FmuError
+from ..fmi.factory import open_fmu
 from ..system.inputs import read_input_file
 from ..system.ports import resolve
 from ..common.process import InterruptHolder

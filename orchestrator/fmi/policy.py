@@ -1,6 +1,6 @@
 """How an FMU of a given kind is extracted, loaded and released: the one place for such policy.
 
-The FMI wrapper (:mod:`orchestrator.fmi.fmu`) is generic; what differs between FMU
+The FMI wrapper (:mod:`orchestrator.fmi.base`) is generic; what differs between FMU
 exporters is decided here and handed to it as a :class:`LoadPolicy`.
 
 * :data:`STANDARD`: each instance gets its own extraction folder; the instance is

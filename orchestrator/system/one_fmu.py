@@ -19,7 +19,7 @@ def fmu_scenario(path, interface: str = "", stop_time=None, step_size=None, tole
                  input_file=None) -> Scenario:
     """The scenario that runs the FMU at ``path`` alone (times in s; ``tolerance``: relative, model
     exchange). Raises FmuFileError for an unusable file and ScenarioError for bad times or inputs."""
-    from ..fmi.fmu import read_fmu_file
+    from ..fmi.files import read_fmu_file
 
     path = Path(path)
     md, _ = read_fmu_file(path, interface)

@@ -143,7 +143,8 @@ def _source(el, file: Path, where) -> Path:
 
 def _simulators(simulators, file: Path, where) -> tuple:
     """([FmuSpec], {name: model description}) of ``<Simulators>``."""
-    from ..fmi.fmu import FmuFileError, read_fmu_file
+    from ..common.errors import FmuFileError
+    from ..fmi.files import read_fmu_file
 
     specs, fmus = [], {}
     for el in _elements(simulators):

@@ -58,7 +58,10 @@ from pathlib import Path
 
 from ..system.contracts import CONTRACTS, SI_UNITS
 from ..common.errors import ScenarioError
-from ..fmi.fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
+from ..common.errors import FmuFileError
+from ..fmi.base import FmuError
+from ..fmi.factory import open_fmu
+from ..fmi.files import read_fmu_file
 from ..cosim.master import _initial_order, _pairs, _parameters, _transformed_links, _wire, fmu_steps
 from ..system.ports import MappedFmu, ports_for, unit_of
 from ..system.scenario import Scenario

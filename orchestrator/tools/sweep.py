@@ -261,7 +261,7 @@ def check(spec: SweepSpec, scenario, fmu_files: dict) -> tuple:
     ``fmu_files``: {instance: FMU path}. Returns ({name: the value a run that does not sweep it uses},
     {name: its FMI type}). Raises :class:`ScenarioError` naming the parameter.
     """
-    from ..fmi.fmu import read_fmu_file
+    from ..fmi.files import read_fmu_file
 
     instances = {s.name: s for s in scenario.fmus}
     variables, base, kinds = {}, {}, {}
@@ -302,7 +302,7 @@ def check_fmus(scenario, fmu_files: dict) -> None:
     scenario sets by the FMU variable's own name fits that variable's type (a boolean for a Real, inf for an
     Integer do not: ScenarioError naming the file, the key and the value). Names a port map translates are
     left to the runs."""
-    from ..fmi.fmu import read_fmu_file
+    from ..fmi.files import read_fmu_file
     from ..fmi.values import coerce
 
     for spec in scenario.fmus:
@@ -456,7 +456,7 @@ def run_main(argv=None) -> int:
     keeps the first and last rows only (the metrics use every step).
     """
     from .run_folder import run_into_folder
-    from ..fmi.fmu import FmuFileError
+    from ..common.errors import FmuFileError
 
     scenario_path, out = (sys.argv[1:] if argv is None else argv)
     out = Path(out)

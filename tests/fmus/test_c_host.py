@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.fmi.fmu import Fmu
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
 EXAMPLE = runpy.run_path(str(Path(__file__).resolve().parents[2] / "examples" / "04_c_host.py"))
 SPEC, compile_host, run_host = EXAMPLE["SPEC"], EXAMPLE["compile_host"], EXAMPLE["run_host"]

@@ -14,7 +14,8 @@ from components.joint_spline import JointPlan
 from components.kinematics import inverse_kinematics
 from components.parameters import RobotParameters
 from components.plant import state_derivative
-from orchestrator.fmi.fmu import Fmu, FmuError
+from orchestrator.fmi.base import FmuError
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
 H = 5e-4
 P = RobotParameters()

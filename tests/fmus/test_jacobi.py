@@ -13,7 +13,7 @@ from components.analysis import analyse_pid
 from components.closed_loop import simulate
 from components.pid import PIDGains, PIDState, pid_step
 from components.planner import PlannerSettings
-from orchestrator.fmi.fmu import Fmu
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 from orchestrator.cosim.master import run
 from orchestrator.system.scenario import load_scenario
 

@@ -10,7 +10,7 @@ import pytest
 from components.dynamics import holding_torque
 from components.kinematics import inverse_kinematics
 from components.parameters import RobotParameters
-from orchestrator.fmi.fmu import Fmu
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
 pytest.importorskip("libcosimpy")
 H, STEPS = 5e-4, 200

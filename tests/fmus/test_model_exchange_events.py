@@ -1,4 +1,4 @@
-"""The master's Model Exchange importer (orchestrator/fmi/fmu_me.py) on an FMU with all three kinds of event.
+"""The master's Model Exchange importer (orchestrator/fmi/integration.py) on an FMU with all three kinds of event.
 
 BouncingBall.fmu (bouncing_ball.c) has a state event (impact: the event indicator h
 crosses 0), a time event (gravity g1 -> g2 at t_switch, announced by nextEventTime)

@@ -15,7 +15,8 @@ from components.mjcf import MultibodyOptions
 from components.parameters import RobotParameters
 from components.pid import PIDGains, PIDState, pid_step
 from fmus.sources.delta_multibody_model import DeltaMultibodyModel
-from orchestrator.fmi.fmu import Fmu, FmuError
+from orchestrator.fmi.base import FmuError
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
 P = RobotParameters()
 PU = RobotParameters(passive_link_split="uniform_rod")

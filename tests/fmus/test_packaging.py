@@ -8,7 +8,7 @@ import numpy as np
 import components.joint_spline as tree_joint_spline
 from components.planner import PlannerSettings
 from fmus.build import PYTHON_FMUS, is_current, private_name
-from orchestrator.fmi.fmu import Fmu
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.fmi.fmu_me import DEFAULT_TOLERANCE
+from orchestrator.fmi.integration import DEFAULT_TOLERANCE
 from orchestrator.cosim.master import CosimError, run
 from orchestrator.system.scenario import DEFAULT_SCENARIO, load_scenario
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.fmi.fmu import Fmu
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 from orchestrator.cosim.master import run
 from orchestrator.outputs.metrics import compute_metrics
 from orchestrator.system.scenario import DEFAULT_SCENARIO, ScenarioError, parse_scenario

@@ -110,7 +110,7 @@ def test_malformed_maps_are_scenario_errors(tmp_path, vendor, ports, match):
 
 def test_unit_conversion_is_the_declared_factor(tmp_path, vendor):
     """The map built from the FMU's own UnitDefinitions is exactly its BaseUnit factor."""
-    from orchestrator.fmi.fmu import Fmu
+    from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
     from orchestrator.system.ports import ports_for
 
     with Fmu(vendor, "plant") as fmu:

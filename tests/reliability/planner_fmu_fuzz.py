@@ -15,7 +15,8 @@ from planner_check import check_refusal
 
 from components.kinematics import forward_kinematics
 from components.planner import PlannerSettings
-from orchestrator.fmi.fmu import Fmu, FmuError
+from orchestrator.fmi.base import FmuError
+from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 from orchestrator.common.process import leave
 
 V3 = ["theta_ref[1]", "theta_ref[2]", "theta_ref[3]"]

@@ -1,4 +1,4 @@
-"""An FMI 2.0 Model Exchange FMU, integrated by the master so that it steps like a co-simulation FMU.
+"""A Model Exchange FMU (FMI 2.0 or 3.0), integrated by the master so that it steps like a co-simulation FMU.
 
 The importer's part of FMI 2.0 (section 3.1), over each communication step [t, t + h]:
 
@@ -27,18 +27,17 @@ The importer's part of FMI 2.0 (section 3.1), over each communication step [t, t
   change only in event mode (FMI 2.0 section 3.2.3): when such a value changes, the FMU
   goes to event mode at t, gets it, updates its discrete states and goes back.
 
-:class:`Fmu3ModelExchange` is the same for FMI 3.0 (fmi3UpdateDiscreteStates,
-fmi3GetContinuousStateDerivatives), over :class:`orchestrator.fmi.fmu3.Fmu3`'s typed access.
+:class:`Integrated` holds this for both versions; the siblings
+:class:`orchestrator.fmi.fmi2_me.Fmi2ModelExchange` and :class:`orchestrator.fmi.fmi3_me.Fmi3ModelExchange`
+put it over their version's calls (FMI 3.0: fmi3UpdateDiscreteStates,
+fmi3GetContinuousStateDerivatives).
 """
 from __future__ import annotations
 
 import math
 
-from fmpy.fmi2 import FMU2Model
-
 from ..common.errors import FmuTerminated
-from .fmu import _FATAL, Fmu, FmuError
-from .fmu3 import Fmu3
+from .base import FATAL, FmuBase, FmuError
 
 DEFAULT_TOLERANCE = 1e-8
 """Relative tolerance of the integration when the scenario gives none."""
@@ -86,12 +85,13 @@ def _solver(**kw):
     return Solver(**kw)
 
 
-class ModelExchangeFmu(Fmu):
-    """A Model Exchange FMU that the master drives with ``do_step`` (see the module docstring)."""
+class Integrated(FmuBase):
+    """A Model Exchange FMU that the master drives with ``do_step`` (see the module docstring); first in a
+    sibling's bases, before its FMI version's class, which supplies ``FMI`` and the calls."""
 
     interface = "model_exchange"
-    _UPDATE = ("fmi2NewDiscreteStates", "newDiscreteStates")      #: the event update: (FMI name, fmpy method)
-    _DERIVATIVES = "getDerivatives"
+    _UPDATE = ("", "")          #: the event update: (FMI name, fmpy method), the sibling's
+    _DERIVATIVES = ""           #: the fmpy method that gets the state derivatives, the sibling's
 
     def __init__(self, path, instance_name: str, logging_on: bool = True, description=None):
         super().__init__(path, instance_name, logging_on, description)
@@ -99,16 +99,8 @@ class ModelExchangeFmu(Fmu):
         self._solver, self._next_event = None, None
         self._restart, self._solver_time = True, None   # restart CVode at the next step; where it stands, s
 
-    def _library(self):
-        return FMU2Model(guid=self.md.guid, unzipDirectory=self._folder,
-                         modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=self.name)
-
-    def capability(self, flag: str) -> bool:
-        return bool(getattr(self.md.modelExchange, flag, False))
-
     def exit_initialization(self):
-        self._call(self._fmi("ExitInitializationMode"), self._slave.exitInitializationMode)
-        self._initialised = True
+        super().exit_initialization()
         self._update_discrete_states()
         self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
         md, fmu = self.md, self._slave
@@ -120,7 +112,7 @@ class ModelExchangeFmu(Fmu):
 
     def _fmi(self, name: str) -> str:
         """The FMI function's name in this FMU's version, for messages."""
-        return ("fmi3" if self.md.fmiVersion.startswith("3") else "fmi2") + name
+        return self.FMI + name
 
     def _update_discrete_states(self):
         """Event iteration until no more is needed; remembers the next time event. A request to terminate
@@ -146,7 +138,7 @@ class ModelExchangeFmu(Fmu):
         super().set_state(state)
 
     def real_writer(self, names):
-        """As :meth:`Fmu.real_writer`; new values (not the same ones again) restart the integrator."""
+        """As :meth:`FmuBase.real_writer`; new values (not the same ones again) restart the integrator."""
         write, last = super().real_writer(names), [None]
 
         def write_held(values):
@@ -157,7 +149,7 @@ class ModelExchangeFmu(Fmu):
         return write_held
 
     def writer(self, names):
-        """As :meth:`Fmu.writer`; new values of inputs that are not continuous Reals are set in event mode
+        """As :meth:`FmuBase.writer`; new values of inputs that are not continuous Reals are set in event mode
         (and restart the integrator), once the FMU is initialised."""
         if self._scalar_floats(names) and all(self.variable(n).variability == "continuous" for n in names):
             return self.real_writer(names)
@@ -194,7 +186,7 @@ class ModelExchangeFmu(Fmu):
             except Exception as exc:
                 if self._solver.failure is not None:    # an FMI call in a callback failed: name it
                     time, exc = self._solver.failure
-                    self._fatal = self._fatal or getattr(exc, "status", None) == _FATAL
+                    self._fatal = self._fatal or getattr(exc, "status", None) == FATAL
                 raise FmuError(self.name, "CVode integration", time, " ".join(str(exc).split()), self.log) from None
             time_event = self._next_event is not None and abs(time - self._next_event) <= 1e-12 * max(1.0, abs(time))
             if time_event:   # at nextEventTime itself (FMI 2.0), not the ulp short of it that t + h may round to
@@ -213,16 +205,3 @@ class ModelExchangeFmu(Fmu):
                 self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
                 self._solver.reset(time)
         self.time = self._solver_time = end
-
-
-class Fmu3ModelExchange(ModelExchangeFmu, Fmu3):
-    """An FMI 3.0 Model Exchange FMU, integrated by the master like an FMI 2.0 one."""
-
-    _UPDATE = ("fmi3UpdateDiscreteStates", "updateDiscreteStates")
-    _DERIVATIVES = "getContinuousStateDerivatives"
-
-    def _library(self):
-        from fmpy.fmi3 import FMU3Model
-
-        return FMU3Model(guid=self.md.guid, unzipDirectory=self._folder,
-                         modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=self.name)

@@ -1,0 +1,57 @@
+"""One FMI 2.0 co-simulation instance (fmpy's FMU2Slave), stepped by fmi2DoStep.
+
+A step the FMU discards because it asks to end the simulation raises
+:class:`~orchestrator.common.errors.FmuTerminated` at fmi2LastSuccessfulTime; any other status
+worse than a warning raises :class:`~orchestrator.fmi.base.FmuError`.
+"""
+from __future__ import annotations
+
+from fmpy.fmi2 import FMU2Slave
+
+from ..common.errors import FmuTerminated
+from .base import DISCARD
+from .fmi2 import Fmi2
+
+_LAST_SUCCESSFUL_TIME, _TERMINATED = 2, 3     # fmi2StatusKind: fmi2LastSuccessfulTime, fmi2Terminated
+
+
+class Fmi2CoSimulation(Fmi2):
+    """A loaded FMI 2.0 co-simulation instance; use as a context manager so it is always terminated and freed."""
+
+    interface = "co_simulation"
+
+    def _library(self):
+        return FMU2Slave(guid=self.md.guid, unzipDirectory=self._folder,
+                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+
+    def _bind_step(self):
+        self._do_step = self._raw("fmi2DoStep")
+
+    def do_step(self, t: float, h: float):
+        """fmi2DoStep over [t, t + h] (s). A step the FMU discards because it asks to end the simulation
+        raises :class:`FmuTerminated` at fmi2LastSuccessfulTime (:meth:`_asks_to_terminate`); any other
+        status worse than a warning raises FmuError."""
+        self.time, logged = t, len(self.log)
+        status = self._do_step(self._slave.component, t, h, 1)     # noSetFMUStatePriorToCurrentPoint
+        if status > 1:
+            if status == DISCARD and self._asks_to_terminate(logged):
+                raise FmuTerminated(self.name, self._last_successful_time(t))
+            self._check("fmi2DoStep", status)
+
+    def _asks_to_terminate(self, logged: int) -> bool:
+        """After a discarded step: whether the FMU asks to end the simulation (fmi2GetBooleanStatus(
+        fmi2Terminated); False when it cannot say). A step it discards while logging a discard, an error
+        or worse (``self.log[logged:]``) failed, whatever the flag: pythonfmu 0.7 sets fmi2Terminated
+        on every discarded step."""
+        if any(line.startswith(("[DISCARD]", "[ERROR]", "[FATAL]")) for line in self.log[logged:]):
+            return False
+        try:
+            return bool(self._slave.getBooleanStatus(_TERMINATED))
+        except Exception:
+            return False
+
+    def _last_successful_time(self, fallback: float) -> float:
+        try:
+            return float(self._slave.getRealStatus(_LAST_SUCCESSFUL_TIME))
+        except Exception:
+            return fallback
