@@ -192,7 +192,7 @@ class MappedFmu:
         return self.element(name)[0]
 
     def element(self, name: str):
-        """As :meth:`orchestrator.fmi.fmu.Fmu.element`, by contract names (the FMU's names behind ports are hidden)."""
+        """As :meth:`orchestrator.fmi.base.FmuBase.element`, by contract names (the FMU's names behind ports are hidden)."""
         var = self.variables.get(name)
         if var is not None:
             return var, None
@@ -207,7 +207,7 @@ class MappedFmu:
         return self.variable(name).type
 
     def dependencies(self) -> dict:
-        """The FMU's output dependencies (:meth:`orchestrator.fmi.fmu.Fmu.dependencies`) by contract names."""
+        """The FMU's output dependencies (:meth:`orchestrator.fmi.base.FmuBase.dependencies`) by contract names."""
         rename = {p.name: p.contract for p in self._ports.values()}
         return {rename.get(out, out): None if ins is None else {rename.get(i, i) for i in ins}
                 for out, ins in self._fmu.dependencies().items()}

@@ -37,7 +37,8 @@ class Component:
 
 def read_component(archive, el, file: str) -> Component:
     """One FMU component: its file extracted, its model description, connectors, step and our annotation."""
-    from ..fmi.fmu import FmuFileError, read_fmu_file
+    from ..common.errors import FmuFileError
+    from ..fmi.files import read_fmu_file
 
     name = el.get("name")
     kind = el.get("type", FMU_TYPE)

@@ -299,7 +299,7 @@ def check(spec: SweepSpec, scenario, fmu_files: dict) -> tuple:
 
 def check_fmus(scenario, fmu_files: dict) -> None:
     """Before any run, rather than the same refusal in every run: each FMU file (``fmu_files``: {instance: path})
-    is one this machine can use (:func:`orchestrator.fmi.fmu.read_fmu_file`: FmuFileError), and each parameter the
+    is one this machine can use (:func:`orchestrator.fmi.files.read_fmu_file`: FmuFileError), and each parameter the
     scenario sets by the FMU variable's own name fits that variable's type (a boolean for a Real, inf for an
     Integer do not: ScenarioError naming the file, the key and the value). Names a port map translates are
     left to the runs."""
