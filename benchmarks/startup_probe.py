@@ -12,7 +12,7 @@ SPAWN_TIME is the parent's time.time() just before it started this process. Prin
   FMUs' freshness check (fmus.build.ensure_fmus), the recording set-up
   (orchestrator.tools.run_folder.recording_observers), opening the FMU files (orchestrator.cosim.master.open_fmu),
   instantiating them (Fmu.instantiate: the extraction, orchestrator.fmi.fmu._extraction, the library
-  and the slave's own imports), initialisation (orchestrator.cosim.master._initialise minus those),
+  and the slave's own imports), initialisation (orchestrator.cosim.master.initialise minus those),
   the loop (the rest of orchestrator.cosim.master.run), the plots (what is left to wait for of the
   process drawing them, orchestrator.outputs.plots.PlotProcess.run_plots, or drawing them here where
   there is no such process) and the rest of the command (scenario, metrics.json, summary);
@@ -56,7 +56,7 @@ def main(out_dir, fmu_dir, spawn):
     for owner, name, key in ((fmus.build, "ensure_fmus", "freshness"), (run_folder, "recording_observers", "recording_setup"),
                              (orchestrator.cosim.master, "open_fmu", "open"), (orchestrator.fmi.fmu.Fmu, "instantiate", "instantiate"),
                              (orchestrator.fmi.fmu, "_extraction", "extraction"),
-                             (orchestrator.cosim.master, "_initialise", "initialise"), (orchestrator.cosim.master, "run", "run"),
+                             (orchestrator.cosim.master, "initialise", "initialise"), (orchestrator.cosim.master, "run", "run"),
                              (plots, "run_plots", "plots")):
         wrap(owner, name, key)
     c0 = time.perf_counter()

@@ -34,374 +34,33 @@ What is kept of the rows, and how, is the observers' business
 contract is seen through its port maps (:mod:`orchestrator.system.ports`); an input fed from a
 file through :mod:`orchestrator.system.inputs`. The master calls only the functions every FMI
 co-simulation FMU has: no FMU state, no rollback.
+
+This module holds :func:`run` and the step loop. The wiring (names, steps, the row, where each input
+comes from) is :mod:`orchestrator.cosim.wiring`; instantiating, parameters and leaving initialisation,
+:mod:`orchestrator.cosim.initialise`; the compiled reads, writes and loops of one communication point
+(and the Jacobi scheme's), :mod:`orchestrator.cosim.exchange`.
 """
 from __future__ import annotations
 
 import contextlib
-import math
 import time as _time
-from dataclasses import dataclass
-from operator import itemgetter
 
 import numpy as np
 
-from components.stepping import same_step, whole_steps
-
-from ..system.contracts import ContractError  # noqa: F401  (raised by ports.resolve; importable from here)
 from ..common.errors import CosimError, FmuTerminated, InitialisationError
-from ..fmi.fmu import FmuError, FmuFileError, open_fmu
-from ..system.inputs import read_input_file
-from ..system.ports import resolve
 from ..common.process import InterruptHolder
+from ..fmi.fmu import FmuError, FmuFileError, open_fmu
+from ..system.contracts import ContractError
+from ..system.ports import resolve
+from ..system.scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario
+from .exchange import LoopError, compile_ops, exchange_plan, fill_row, jacobi_ops
+from .initialise import calculated_parameters, initialise
 from .recording import MemoryObserver, Recorder, Results
-from ..system.scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario, ScenarioError
-from .schedule import Loop, Member, plan
-from ..fmi.values import is_float, kind_family
+from .wiring import fmu_steps, wire
 
+__all__ = ["run", "fmu_steps", "ContractError", "CosimError", "InitialisationError", "LoopError"]
+"""What callers take from here: the run, and the errors it raises (ContractError: from ports.resolve)."""
 
-def _expand(fmu, name: str) -> list:
-    try:
-        return fmu.elements(name)
-    except KeyError:
-        raise ScenarioError(f"FMU '{fmu.name}' ({fmu.path.name}) has no variable '{name}'") from None
-
-
-def _pairs(fmus: dict, pairs) -> list:
-    out = []
-    for a, b in pairs:
-        (ia, va), (ib, vb) = a.split(".", 1), b.split(".", 1)
-        ea, eb = _expand(fmus[ia], va), _expand(fmus[ib], vb)
-        if len(ea) != len(eb):
-            raise ScenarioError(f"cannot connect {a} ({len(ea)} values) to {b} ({len(eb)} values)")
-        out.extend((ia, x, ib, y) for x, y in zip(ea, eb))
-    return out
-
-
-def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
-    """Each instance's communication step (s), checked: a whole multiple of the master step that divides the
-    run, and a fixed-step FMU's own step. Refuses a second instance of a once-per-process FMU."""
-    h, span, steps, seen = scenario.step_size, scenario.stop_time - scenario.start_time, {}, {}
-    for spec in scenario.fmus:
-        fmu = fmus[spec.name]
-        fixed = fmu.fixed_step()
-        step = spec.step(h, fixed)
-        where = f"FMU '{spec.name}' ({fmu.path.name})"
-        if fixed is not None and not same_step(fixed, step):
-            raise ScenarioError(f"{where} cannot handle a variable communication step and declares stepSize = "
-                                f"{fixed} s, but [fmus.{spec.name}].step_size is {step!r} s")
-        if not whole_steps(step, h):
-            raise ScenarioError(f"{where}: its step {step!r} s is not a whole multiple of the master step "
-                                f"[master].step_size = {h!r} s")
-        if whole_steps(span, step) is None:
-            raise ScenarioError(f"{where}: the run of {span!r} s (stop_time - start_time) is not a whole number of "
-                                f"its steps of {step!r} s")
-        steps[spec.name] = h if whole_steps(step, h) == 1 else step
-        if fmu.capability("canBeInstantiatedOnlyOncePerProcess"):
-            key = fmu.md.guid
-            if key in seen:
-                raise ScenarioError(f"FMU '{spec.name}' and '{seen[key]}' are the same FMU ({fmu.path.name}), "
-                                    f"which can be instantiated only once per process")
-            seen[key] = spec.name
-    return steps
-
-
-@dataclass(frozen=True)
-class _Transformed:
-    """A fed input's source that goes through a linear transformation: factor * row[position] + offset."""
-
-    position: int
-    factor: float
-    offset: float
-
-
-@dataclass
-class _Member:
-    """One FMU in the loop: its outputs' place in the row and where its fed inputs come from."""
-
-    fmu: object                  #: the loaded FMU (through its port maps)
-    output_names: list           #: all its outputs, recorded
-    offset: int                  #: position of its first output in the row
-    step: float                  #: its communication step, s
-    ratio: int                   #: its step in master steps
-    sources: dict                #: fed input -> row position of its source, a _Transformed one, or (table, column)
-                                 #: of an input file
-    read_all: object = None      #: set once instantiated: (t s) -> every output, each Real checked finite
-
-    @property
-    def end(self) -> int:
-        return self.offset + len(self.output_names)
-
-
-class LoopError(FmuError):
-    """An algebraic loop did not converge: names the loop, the time and the last residual."""
-
-    def __init__(self, loop: Loop, names: list, time: float, iterations: int, residual: float, tolerance: float):
-        RuntimeError.__init__(self, f"the algebraic loop {loop.describe()} (FMUs {', '.join(names)}) did not "
-                                    f"converge at t = {time:.6g} s: after {iterations} iterations the largest "
-                                    f"change is {residual:.3g} (loop_tolerance {tolerance:g})")
-        self.instance, self.call, self.time, self.log = ", ".join(names), "algebraic loop", time, []
-
-
-def _parameters(spec, step: float) -> dict:
-    params = dict(spec.parameters)
-    if spec.step_size_parameter:
-        params[spec.step_size_parameter] = step
-    return params
-
-
-def _wire(scenario: Scenario, fmus: dict, steps: dict):
-    """Check names, causalities and types and lay out the row; returns (members, initial links, names)."""
-    order = [s.name for s in scenario.fmus]
-    for spec in scenario.fmus:
-        fmu = fmus[spec.name]
-        for key in _parameters(spec, steps[spec.name]):
-            try:
-                fmu.element(key)
-            except KeyError:
-                raise ScenarioError(f"[fmus.{spec.name}.parameters].{key}: FMU '{spec.name}' "
-                                    f"({fmu.path.name}) has no variable '{key}'") from None
-    links, initial = _pairs(fmus, scenario.connections), _pairs(fmus, scenario.initial)
-    outputs = {i: f.output_names() for i, f in fmus.items()}
-    for ia, x, ib, y in links + initial:
-        if x not in outputs[ia]:
-            raise ScenarioError(f"'{ia}.{x}' is not an output of FMU '{ia}'")
-        a, b = fmus[ia].kind(x), fmus[ib].kind(y)
-        if kind_family(a) != kind_family(b):
-            raise ScenarioError(f"cannot connect {ia}.{x} (a {a}) to {ib}.{y} (a {b}): connections join like types")
-    _initial_order(order, initial)
-    offsets, pos = {}, 0
-    for i in order:
-        offsets[i], pos = pos, pos + len(outputs[i])
-    fed = {i: {y: offsets[ia] + outputs[ia].index(x) for ia, x, ib, y in links if ib == i} for i in order}
-    for (ia, x, ib, y), (factor, offset) in _transformed_links(scenario, fmus).items():
-        fed[ib][y] = _Transformed(fed[ib][y], factor, offset)
-    for spec in scenario.inputs:
-        fmu = fmus[spec.fmu]
-        table = read_input_file(spec.file, fmu, f"{scenario.source}: [[inputs]] {spec.file}")
-        for column, name in enumerate(table.names):
-            if name in fed[spec.fmu]:
-                source = next(f"{ia}.{x}" for ia, x, ib, y in links if ib == spec.fmu and y == name)
-                raise ScenarioError(f"{scenario.source}: [[inputs]] {spec.file}: column {name!r} feeds "
-                                    f"{spec.fmu}.{name}, which the connection from {source} already feeds")
-            fed[spec.fmu][name] = (table, column)
-    members = [_Member(fmus[i], outputs[i], offsets[i], steps[i], whole_steps(steps[i], scenario.step_size),
-                       fed[i]) for i in order]
-    return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
-
-
-def _transformed_links(scenario: Scenario, fmus: dict) -> dict:
-    """{(ia, x, ib, y): (factor, offset)}: the scalar links of the connections that carry a transformation,
-    which joins floating-point variables only."""
-    out = {}
-    for (a, b), transform in scenario.transforms.items():
-        for ia, x, ib, y in _pairs(fmus, [(a, b)]):
-            kinds = fmus[ia].kind(x), fmus[ib].kind(y)
-            if not all(is_float(k) for k in kinds):
-                raise ScenarioError(f"{scenario.source}: the connection {a} -> {b} has a linear transformation "
-                                    f"(factor {transform[0]!r}, offset {transform[1]!r}), but {ia}.{x} -> {ib}.{y} "
-                                    f"joins a {kinds[0]} to a {kinds[1]}: only Reals are transformed")
-            out[ia, x, ib, y] = transform
-    return out
-
-
-def _initial_order(order: list, initial: list) -> list:
-    """The order in which the FMUs leave initialisation: each source of an [[initial]] link before its
-    receiver, the listing order breaking ties; a cycle of initial links is refused, naming it."""
-    before = {i: {ia for ia, x, ib, y in initial if ib == i and ia != i} for i in order}
-    for ia, x, ib, y in initial:
-        if ia == ib:
-            raise ScenarioError(f"initial connection {ia}.{x} -> {ib}.{y}: an FMU cannot initialise itself")
-    done = []
-    while len(done) < len(order):
-        ready = [i for i in order if i not in done and before[i] <= set(done)]
-        if not ready:
-            left = [i for i in order if i not in done]
-            raise ScenarioError(f"the [[initial]] links between {', '.join(left)} form a cycle: no FMU can leave "
-                                f"initialisation first")
-        done.append(ready[0])
-    return done
-
-
-def _schedule(members: list):
-    """The order of a communication point (:func:`orchestrator.cosim.schedule.plan`) for these members."""
-    infos, sources = [], {}
-    position = {}
-    for i, m in enumerate(members):
-        for j, name in enumerate(m.output_names):
-            position[m.offset + j] = (i, name)
-    for i, m in enumerate(members):
-        deps = m.fmu.dependencies()
-        infos.append(Member(m.fmu.name, tuple(m.sources), tuple(m.output_names),
-                            {o: deps.get(o) for o in m.output_names}, m.fmu.declares_dependencies()))
-        for name, source in m.sources.items():
-            if isinstance(source, int):
-                sources[i, name] = position[source]
-            elif isinstance(source, _Transformed):
-                sources[i, name] = position[source.position]
-    return plan(infos, sources)
-
-
-def _calculated_parameters(fmus: dict) -> dict:
-    """Every calculated parameter of every FMU, read once initialisation is over: {"instance.name": value}."""
-    return {f"{i}.{name}": fmu.get(name) for i, fmu in fmus.items()
-            for name, v in fmu.variables.items() if v.causality == "calculatedParameter"}
-
-
-def _initialise(scenario: Scenario, fmus: dict, members, initial, steps: dict) -> None:
-    """Instantiate (structural parameters first, in configuration mode), set parameters, then leave
-    initialisation in order, applying initial links."""
-    for spec in scenario.fmus:
-        fmu = fmus[spec.name]
-        params = _parameters(spec, steps[spec.name])
-        for key, value in params.items():
-            if fmu.variable(key).causality == "structuralParameter":
-                fmu.structural[key] = value
-        fmu.instantiate(scenario.start_time, scenario.stop_time)
-        for key, value in params.items():
-            try:
-                fmu.set(key, value)
-            except TypeError as exc:
-                raise ScenarioError(f"{scenario.source}: [fmus.{spec.name}.parameters].{key}: {exc}") from None
-    by_name = {m.fmu.name: m for m in members}
-    for name in _initial_order(list(by_name), initial):
-        m = by_name[name]
-        for ia, x, ib, y in initial:
-            if ib == name:
-                m.fmu.set(y, fmus[ia].get(x))
-        m.fmu.exit_initialization()
-        m.read_all = _checked_reader(m, m.output_names)
-
-
-def _checked_reader(m: _Member, names):
-    """(t) -> the outputs ``names`` of ``m`` at t (s), each Real checked to be finite (the sum of finite values
-    minus itself is 0, of a NaN or an infinity, or an overflowing sum, it is not: then checked value by value)."""
-    read, fmu = m.fmu.reader(names), m.fmu
-    kinds = [fmu.kind(n) for n in names]
-    if all(is_float(k) for k in kinds):
-        def read_floats(t):
-            values = read()
-            s = sum(values)
-            if s - s:
-                _not_finite(fmu, names, values, t)
-            return values
-        return read_floats
-    floats = [i for i, k in enumerate(kinds) if is_float(k)]
-
-    def read_typed(t):
-        values = read()
-        for i in floats:
-            if not math.isfinite(values[i]):
-                _not_finite(fmu, names, values, t)
-        return values
-    return read_typed
-
-
-def _not_finite(fmu, names, values, t: float) -> None:
-    """Raise FmuError naming the first output that is NaN or infinite (if any)."""
-    for name, value in zip(names, values):
-        if isinstance(value, float) and not math.isfinite(value):
-            call = "fmi3GetFloat64" if fmu.md.fmiVersion.startswith("3") else "fmi2GetReal"
-            raise FmuError(fmu.name, call, t, f"output {name} = {value!r} is not finite", fmu.log)
-
-
-def _fill(members, row: list, t: float) -> None:
-    """Every output of every FMU into the row, as the FMUs give them at t (s)."""
-    for m in members:
-        row[m.offset:m.end] = m.read_all(t)
-
-
-def _read_op(m: _Member, names):
-    """(row, t, k) -> None: read ``names`` of ``m`` into their places in the row."""
-    read = m.read_all if list(names) == m.output_names else _checked_reader(m, list(names))
-    positions = [m.offset + m.output_names.index(n) for n in names]
-    a, b = positions[0], positions[-1] + 1
-    if positions == list(range(a, b)):
-        def read_slice(row, t, k):
-            row[a:b] = read(t)
-        return read_slice
-
-    def read_scattered(row, t, k):
-        for p, v in zip(positions, read(t)):
-            row[p] = v
-    return read_scattered
-
-
-def _write_op(m: _Member, names):
-    """(row, t, k) -> None: set the inputs ``names`` of ``m`` from their sources (row positions, input files)."""
-    fmu, write = m.fmu, m.fmu.writer(list(names))
-    sources = [m.sources[n] for n in names]
-    if all(isinstance(s, int) for s in sources):
-        gather = itemgetter(*sources) if len(sources) > 1 else (lambda row, p=sources[0]: (row[p],))
-
-        def write_connected(row, t, k):
-            fmu.time = t
-            write(gather(row))
-        return write_connected
-
-    def value(s, row, t):
-        if isinstance(s, int):
-            return row[s]
-        if isinstance(s, _Transformed):
-            return s.factor * row[s.position] + s.offset
-        return s[0].value(s[1], t)
-
-    def write_transformed(row, t, k):
-        fmu.time = t
-        write([value(s, row, t) for s in sources])
-    return write_transformed
-
-
-def _compile(members, schedule, tolerance: float, iterations: int):
-    """[(ratio, op(row, t, k))]: the schedule as calls, each run at the steps of its FMU."""
-    def simple(op):
-        m = members[op.member]
-        return m.ratio, (_read_op(m, op.names) if op.kind == "read" else _write_op(m, op.names))
-
-    out = [simple(op) for op in schedule.first]
-    for op in schedule.ops:
-        out.append(_loop_op(members, op, [simple(o) for o in op.ops], tolerance, iterations)
-                   if isinstance(op, Loop) else simple(op))
-    return out
-
-
-def _jacobi(members):
-    """(ops, prelude) of the Jacobi scheme: [(ratio, op)] reading every output, then setting every input from
-    that row; and prelude(row, t) -> None, the N - 1 rounds of set and read that precede the first step."""
-    reads = [(m.ratio, _read_op(m, m.output_names)) for m in members if m.output_names]
-    writes = [(m.ratio, _write_op(m, list(m.sources))) for m in members if m.sources]
-
-    def prelude(row, t):
-        for _ in range(len(members) - 1):
-            for _, op in writes + reads:
-                op(row, t, 0)
-    return reads + writes, prelude
-
-
-def _loop_op(members, loop: Loop, ops, tolerance: float, iterations: int):
-    """(1, op): sweep the loop until its outputs change by at most ``tolerance`` relative (absolute below 1)."""
-    positions = [members[o.member].offset + members[o.member].output_names.index(n)
-                 for o in loop.ops if o.kind == "read" for n in o.names]
-    names = [members[i].fmu.name for i in loop.members]
-
-    def change(a, b) -> float:
-        if isinstance(a, float) or isinstance(b, float):
-            return abs(a - b) / max(abs(a), 1.0)
-        return 0.0 if a == b else math.inf
-
-    def solve(row, t, k):
-        before = [row[p] for p in positions]
-        residual = math.inf
-        for _ in range(iterations):
-            for ratio, fn in ops:
-                if k % ratio == 0:
-                    fn(row, t, k)
-            now = [row[p] for p in positions]
-            residual = max((change(a, b) for a, b in zip(now, before)), default=0.0)
-            if residual <= tolerance:
-                return
-            before = now
-        raise LoopError(loop, names, t, iterations, residual, tolerance)
-    return 1, solve
 
 
 def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None, pacer=None,
@@ -460,9 +119,9 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
                 fmu = resolve(fmu, spec.contract, spec.ports, f"{scenario.source}: [fmus.{spec.name}]")
             fmus[spec.name] = fmu
         steps = fmu_steps(scenario, fmus)
-        members, initial, names = _wire(scenario, fmus, steps)
+        members, initial, names = wire(scenario, fmus, steps)
         jacobi = scenario.scheme == "jacobi"
-        schedule = None if jacobi else _schedule(members)
+        schedule = None if jacobi else exchange_plan(members)
         recorder.check(names, scenario.source)
         kinds = [m.fmu.kind(v) for m in members for v in m.output_names]
         row = [0.0] * len(names)
@@ -484,13 +143,13 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
                            dict(steps), calculated, stopped[0], loops)
 
         try:
-            _initialise(scenario, fmus, members, initial, steps)
+            initialise(scenario, fmus, members, initial, steps)
             if jacobi:
-                ops, prelude = _jacobi(members)
+                ops, prelude = jacobi_ops(members)
             else:
-                ops = _compile(members, schedule, _or(scenario.loop_tolerance, LOOP_TOLERANCE),
-                               _or(scenario.loop_iterations, LOOP_ITERATIONS))
-            _fill(members, row, t0)
+                ops = compile_ops(members, schedule, _or(scenario.loop_tolerance, LOOP_TOLERANCE),
+                                  _or(scenario.loop_iterations, LOOP_ITERATIONS))
+            fill_row(members, row, t0)
             if jacobi:
                 prelude(row, t0)
         except (FmuError, FmuFileError) as exc:
@@ -507,7 +166,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
         except KeyboardInterrupt:
             holder.hold()
             raise
-        calculated.update(_calculated_parameters(fmus))
+        calculated.update(calculated_parameters(fmus))
         recorder.start(names, n, steps, kinds)
         complete = False
         try:
@@ -529,7 +188,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             except FmuTerminated as stop:       # the FMU ended the simulation: a last row where it stopped
                 stopped[0] = {"fmu": stop.instance, "time": stop.time}
                 t = stop.time
-                _fill(members, row, stop.time)
+                fill_row(members, row, stop.time)
                 recorder.add(k + 1, stop.time, row)
             complete = True
         except FmuError as exc:

@@ -50,19 +50,18 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import re
-import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..system.contracts import CONTRACTS, SI_UNITS
 from ..common.errors import ScenarioError
+from ..cosim.initialise import instantiate, leave_initialisation
+from ..cosim.wiring import fmu_steps, instance_parameters, scalar_links, transformed_links, wire
 from ..fmi.fmu import FmuError, FmuFileError, open_fmu, read_fmu_file
-from ..cosim.master import _initial_order, _pairs, _parameters, _transformed_links, _wire, fmu_steps
-from ..system.ports import MappedFmu, ports_for, unit_of
+from ..system.ports import MappedFmu, ports_for
 from ..system.scenario import Scenario
-from ..system.ssp_format import NAMESPACES, OSP, OURS, connection, port_named
+from ..system.ssp_format import connection, port_named
+from .ssp_xml import ssd_document, ssv_document, ssv_name, xml_bytes
 
 SYSTEM_SSV = "resources/parameters.ssv"
 _SSV_TYPES = ("Real", "Integer", "Boolean", "String")
@@ -106,9 +105,9 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
             fmu = stack.enter_context(open_fmu(files[spec.name], spec.name, "co_simulation"))
             fmus[spec.name], ports[spec.name] = _mapped(scenario, spec, fmu)
         steps = fmu_steps(scenario, fmus)
-        _, initial, _ = _wire(scenario, fmus, steps)      # our master's checks of names and causalities
-        links = _pairs(fmus, scenario.connections)
-        transformed = _transformed_links(scenario, fmus)
+        _, initial, _ = wire(scenario, fmus, steps)      # our master's checks of names and causalities
+        links = scalar_links(fmus, scenario.connections)
+        transformed = transformed_links(scenario, fmus)
         linked = _initial_values(scenario, fmus, steps, initial)
     sources = _archive_names(files)
     components = tuple(Component(spec.name, sources[spec.name], steps[spec.name],
@@ -116,10 +115,11 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
                                          {y: v for (ib, y), v in linked.items() if ib == spec.name}))
                        for spec in scenario.fmus)
     connections = [connection(ports, ia, x, ib, y, transformed.get((ia, x, ib, y))) for ia, x, ib, y in links]
-    members = {"SystemStructure.ssd": _xml(_ssd(scenario, fmus, ports, components, connections, transformed))}
-    members.update({_ssv_name(c.name): _xml(_ssv(c.name, c.values)) for c in components if c.values})
+    ssd = ssd_document(scenario, fmus, ports, components, connections, transformed)
+    members = {"SystemStructure.ssd": xml_bytes(ssd)}
+    members.update({ssv_name(c.name): xml_bytes(ssv_document(c.name, c.values)) for c in components if c.values})
     fmpy_values = _fmpy_values(fmus, components)
-    members[SYSTEM_SSV] = _xml(_ssv("parameters", fmpy_values))
+    members[SYSTEM_SSV] = xml_bytes(ssv_document("parameters", fmpy_values))
     _write(out, members, {sources[i]: files[i] for i in files})
     return Export(out, components, len(connections), sum(c[4] is not None for c in connections),
                   scenario.start_time, scenario.stop_time, scenario.step_size,
@@ -164,44 +164,31 @@ def _mapped(scenario: Scenario, spec, fmu):
 
 def _initial_values(scenario: Scenario, fmus: dict, steps: dict, initial) -> dict:
     """{(target instance, variable): value in SI} of the ``[[initial]]`` links, as our master passes them:
-    every FMU a link starts from (and those its own initial inputs come from) is instantiated, given its
-    parameters and its initial inputs, taken out of initialisation and read."""
+    every FMU a link starts from (and those its own initial inputs come from) is initialised as the master
+    does it (:mod:`orchestrator.cosim.initialise`) and read."""
     needed = {ia for ia, *_ in initial}
     while True:
         more = needed | {ia for ia, x, ib, y in initial if ib in needed}
         if more == needed:
             break
         needed = more
-    got, values = {}, {}
+    names = [s.name for s in scenario.fmus if s.name in needed]
     try:
         with contextlib.ExitStack() as stack:
-            for name in _initial_order([s.name for s in scenario.fmus], initial):
-                spec = scenario.fmu(name)
-                if spec.name not in needed:
-                    continue
-                fmu = fmus[spec.name]
-                stack.callback(fmu.close)
-                fmu.instantiate(scenario.start_time, scenario.stop_time)
-                for key, value in _parameters(spec, steps[spec.name]).items():
-                    fmu.set(key, value)
-                for ia, x, ib, y in initial:
-                    if ib == spec.name:
-                        fmu.set(y, got[ia, x])
-                fmu.exit_initialization()
-                for ia, x, ib, y in initial:
-                    if ia == spec.name:
-                        got[ia, x] = fmu.get(x)
+            for name in names:
+                stack.callback(fmus[name].close)
+            instantiate(scenario, fmus, steps, names)
+            for _ in leave_initialisation(fmus, initial, names):
+                pass
+            return {(ib, y): fmus[ia].get(x) for ia, x, ib, y in initial}
     except (FmuError, FmuFileError, TypeError) as exc:
         raise ScenarioError(f"{scenario.source}: the [[initial]] values could not be computed: {exc}") from None
-    for ia, x, ib, y in initial:
-        values[ib, y] = got[ia, x]
-    return values
 
 
 def _values(scenario: Scenario, spec, fmu, ports: dict, step: float, linked: dict) -> dict:
     """{FMU variable: (SSV type, value)}: the parameters and initial values our master sets, in FMU units."""
     out = {}
-    for key, value in {**_parameters(spec, step), **linked}.items():
+    for key, value in {**instance_parameters(spec, step), **linked}.items():
         p = port_named(ports, key)
         var = fmu.variable(key)
         kind = var.type
@@ -241,160 +228,7 @@ def _archive_names(files: dict) -> dict:
     return names
 
 
-def _ssv_name(instance: str) -> str:
-    return f"resources/{re.sub(r'[^A-Za-z0-9_.-]', '_', instance)}.ssv"
-
-
-# --- the XML -----------------------------------------------------------------------------------------------
-
-def _el(parent, tag: str, **attrib) -> ET.Element:
-    """A new element (under ``parent``, if given); attributes that are None are left out."""
-    attrib = {k: v for k, v in attrib.items() if v is not None}
-    return ET.Element(tag, attrib) if parent is None else ET.SubElement(parent, tag, attrib)
-
-
-def _number(value: float) -> str:
-    return repr(float(value))
-
-
-def _connector_units(scenario: Scenario, fmus: dict, ports: dict) -> dict:
-    """{(instance, FMU variable): unit name}: the unit the FMU declares, else its contract's SI unit."""
-    units = {}
-    for spec in scenario.fmus:
-        for variable in CONTRACTS.get(spec.contract, {}).values():
-            for element in variable.elements:
-                units[spec.name, port_named(ports[spec.name], element).name] = variable.unit
-        for var in fmus[spec.name].md.modelVariables:
-            if unit_of(var):
-                units[spec.name, var.name] = unit_of(var)
-    return units
-
-
-def _unit_definitions(fmus: dict, used: set) -> dict:
-    """{unit name: {BaseUnit attribute: text}} for every unit a connector uses."""
-    defs = {}
-    for fmu in fmus.values():
-        for unit in getattr(fmu.md, "unitDefinitions", None) or []:
-            if unit.name in used and unit.name not in defs and unit.baseUnit is not None:
-                base = unit.baseUnit
-                attrs = {k: str(getattr(base, k)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-                         if getattr(base, k, 0)}
-                attrs.update(factor=_number(base.factor), offset=_number(base.offset))
-                defs[unit.name] = attrs
-    for name in sorted(used - set(defs)):
-        if name in SI_UNITS:
-            defs[name] = {k: str(v) for k, v in SI_UNITS[name].items()}
-    return defs
-
-
-def _ssd(scenario: Scenario, fmus: dict, ports: dict, components, connections, transformed: dict) -> ET.Element:
-    root = _el(None, "ssd:SystemStructureDescription", **{f"xmlns:{k}": v for k, v in NAMESPACES.items()},
-               name=Path(scenario.source).stem, version="1.0")
-    system = _el(root, "ssd:System", name=Path(scenario.source).stem,
-                 description=f"exported by delta-cosim from {Path(scenario.source).name}")
-    elements = _el(system, "ssd:Elements")
-    units = _connector_units(scenario, fmus, ports)
-    inputs = {(ib, y) for _, _, ib, y, _ in connections}
-    used = set()
-    for comp in components:
-        fmu = fmus[comp.name]
-        element = _el(elements, "ssd:Component", name=comp.name, source=comp.source,
-                      type="application/x-fmu-sharedlibrary")
-        connectors = _el(element, "ssd:Connectors")
-        for var in fmu.md.modelVariables:
-            if var.causality == "output" or (var.causality == "input" and (comp.name, var.name) in inputs):
-                unit = units.get((comp.name, var.name)) if var.type == "Real" else None
-                used.add(unit)
-                _el(_el(connectors, "ssd:Connector", name=var.name, kind=var.causality), f"ssc:{var.type}", unit=unit)
-        if comp.values:
-            _el(_el(element, "ssd:ParameterBindings"), "ssd:ParameterBinding",
-                type="application/x-ssp-parameter-set", source=_ssv_name(comp.name))
-        annotations = _el(element, "ssd:Annotations")
-        hint = _el(annotations, "ssc:Annotation", type=OSP)      # first: libcosim reads this one
-        _el(hint, "osp:StepSizeHint", value=_number(comp.step))
-        _component_annotation(_el(annotations, "ssc:Annotation", type=OURS), scenario.fmu(comp.name))
-    wires = _el(system, "ssd:Connections")
-    for a, x, b, y, transform in connections:
-        differ = units.get((a, x)) != units.get((b, y))     # the transformation converts; SSP must not again
-        wire = _el(wires, "ssd:Connection", startElement=a, startConnector=x, endElement=b, endConnector=y,
-                   suppressUnitConversion="true" if differ else None)
-        if transform is not None:
-            _el(wire, "ssc:LinearTransformation", factor=_number(transform[0]), offset=_number(transform[1]))
-    used.discard(None)
-    defined = _unit_definitions(fmus, used)
-    if defined:
-        table = _el(root, "ssd:Units")
-        for name, attrs in defined.items():
-            _el(_el(table, "ssc:Unit", name=name), "ssc:BaseUnit", **attrs)
-    experiment = _el(root, "ssd:DefaultExperiment", startTime=_number(scenario.start_time),
-                     stopTime=_number(scenario.stop_time))
-    algorithm = _el(_el(_el(experiment, "ssd:Annotations"), "ssc:Annotation", type=OSP), "osp:Algorithm")
-    _el(algorithm, "osp:FixedStepAlgorithm", baseStepSize=_number(scenario.step_size))
-    _scenario_annotation(_el(_el(root, "ssd:Annotations"), "ssc:Annotation", type=OURS), scenario, transformed)
-    return root
-
-
-# --- our annotations: what SSP cannot say (read back by orchestrator.system.ssp_read) -----------------------------------
-
-def _text(value) -> tuple:
-    """(type, text) of a scenario value: "bool", "int", "float" or "str"."""
-    if isinstance(value, bool):
-        return "bool", "true" if value else "false"
-    if isinstance(value, int):
-        return "int", str(value)
-    if isinstance(value, float):
-        return "float", repr(value)
-    return "str", str(value)
-
-
-def _scenario_annotation(parent, scenario: Scenario, transformed: dict) -> None:
-    """``dc:Scenario``: the base step, the scheme and loop settings, the [[initial]] links, [metrics] and the
-    connections' own transformations (scalar links, in the master's terms; the SSD's LinearTransformation
-    holds them folded with the port maps)."""
-    attrs = {"version": "1", "stepSize": _number(scenario.step_size), "scheme": scenario.scheme}
-    if scenario.loop_tolerance is not None:
-        attrs["loopTolerance"] = _number(scenario.loop_tolerance)
-    if scenario.loop_iterations is not None:
-        attrs["loopIterations"] = str(scenario.loop_iterations)
-    root = _el(parent, "dc:Scenario", **attrs)
-    for a, b in scenario.initial:
-        _el(root, "dc:Initial", **{"from": a, "to": b})
-    for (ia, x, ib, y), (factor, offset) in transformed.items():
-        _el(root, "dc:Transform", **{"from": f"{ia}.{x}", "to": f"{ib}.{y}"}, factor=_number(factor),
-            offset=_number(offset))
-    for key, value in scenario.metrics.items():
-        if isinstance(value, str):
-            _el(root, "dc:Metric", name=key, signal=value)
-        else:
-            metric = _el(root, "dc:Metric", name=key)
-            for signal in value:
-                _el(metric, "dc:Signal", name=signal)
-
-
-def _component_annotation(parent, spec) -> None:
-    """``dc:Component``: which of our FMUs the instance is, its contract, port maps, step_size_parameter,
-    interface and parameters as the scenario gives them (contract names, SI, the scenario's types)."""
-    root = _el(parent, "dc:Component", builtIn=spec.model or None, contract=spec.contract or None,
-               stepSizeParameter=spec.step_size_parameter or None, interface=spec.interface or None)
-    for variable, port in spec.ports.items():
-        element = _el(root, "dc:Port", variable=variable, scale=None if port.scale is None else _number(port.scale))
-        for i, name in enumerate(port.names):
-            _el(element, "dc:Element", name=name, offset=None if port.offset is None else _number(port.offset[i]))
-    for key, value in spec.parameters.items():
-        kind, text = _text(value)
-        _el(root, "dc:Parameter", name=key, type=kind, value=text)
-
-
-def _ssv(name: str, values: dict) -> ET.Element:
-    """An SSV parameter set: {name: (type, value)}."""
-    root = _el(None, "ssv:ParameterSet", **{"xmlns:ssv": NAMESPACES["ssv"]}, version="1.0", name=name)
-    parameters = _el(root, "ssv:Parameters")
-    for key, (kind, value) in values.items():
-        text = _number(value) if kind == "Real" else ("true" if value else "false") if kind == "Boolean" \
-            else str(value)
-        _el(_el(parameters, "ssv:Parameter", name=key), f"ssv:{kind}", value=text)
-    return root
-
+# --- what fmpy can take ------------------------------------------------------------------------------------
 
 def _fmpy_values(fmus: dict, components) -> dict:
     """{"instance.variable": (type, value)} for fmpy's ``parameter_set=``. fmpy 0.3.32 cannot set a String
@@ -435,10 +269,7 @@ def _fmpy_limits(scenario: Scenario, components, connections, fmpy_values: dict)
     return tuple(limits)
 
 
-def _xml(root: ET.Element) -> bytes:
-    ET.indent(root, space="  ")
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
-
+# --- the archive --------------------------------------------------------------------------------------------
 
 def _write(out: Path, members: dict, fmu_files: dict) -> None:
     """The archive (``members``: name -> bytes; ``fmu_files``: name -> FMU file), whole or not at all."""
