@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -10,7 +11,7 @@ from .common.errors import CosimError, FmuFileError, ScenarioError
 from .common.process import leave, write_file
 from .system.reading import scenario_kind
 from .system.scenario import DEFAULT_SCENARIO, load_scenario
-from .tools.prepare import built_fmus
+from .tools.prepare import built_fmus, with_choices
 from .tools.run_folder import run_into_folder
 
 # numpy, fmpy and the master are imported by the commands that need them, not here: an
@@ -21,22 +22,7 @@ def _prepare(args, mode=None):
     if args.scenario and scenario_kind(args.scenario) == "fmu":
         return _lone_fmu(args)
     scenario = load_scenario(args.scenario, getattr(args, "stop_time", None))
-    if getattr(args, "plant", None):
-        from fmus import BUILT_IN
-
-        plant = Path(args.plant)
-        if plant.is_file():
-            scenario = scenario.with_fmu("plant", str(plant.resolve()), args.plant_interface)
-        elif args.plant in BUILT_IN:        # one of ours by name: built into --fmu-dir when needed
-            scenario = scenario.with_fmu("plant", args.plant, args.plant_interface)
-        else:
-            raise ScenarioError(f"--plant {args.plant}: no such FMU file, nor one of our FMUs "
-                                f"({', '.join(BUILT_IN)})")
-    elif getattr(args, "plant_interface", None):
-        scenario = scenario.with_fmu("plant", scenario.fmu("plant").fmu, args.plant_interface)
-    if mode:
-        scenario = scenario.with_parameters("planner", mode=mode)
-    return scenario
+    return with_choices(scenario, mode, getattr(args, "plant", None), getattr(args, "plant_interface", None))
 
 
 def _lone_fmu(args):
@@ -488,7 +474,9 @@ def entry() -> None:
     """Console-script entry: run, then leave hard (:func:`orchestrator.common.process.leave`): every output is
     written and closed by then, and the interpreter's teardown (a few tenths of a second with numpy,
     scipy and the FMUs loaded) does nothing a finished command needs. After an interrupt it must not
-    run at all (leave says why)."""
+    run at all (leave says why). Its figures are only written to files: matplotlib's backend is Agg, chosen
+    here before anything imports pyplot (the library chooses none)."""
+    os.environ["MPLBACKEND"] = "Agg"
     leave(main(), hard=True)
 
 

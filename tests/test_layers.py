@@ -14,7 +14,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-LAYERS = {"common": 0, "fmi": 1, "system": 2, "cosim": 3, "outputs": 4, "tools": 5, "api": 6, "__init__": 6, "cli": 7}
+LAYERS = {"common": 0, "fmi": 1, "system": 2, "cosim": 3, "outputs": 4, "tools": 5, "api": 6, "results": 6, "__init__": 6, "cli": 7}
 """orchestrator's layers, bottom up: the first part of a module's name below ``orchestrator``."""
 
 MAX_LINES = 400

@@ -8,14 +8,16 @@ One home for two workarounds that concern the whole process rather than one FMU:
 * :class:`InterruptHolder` holds Ctrl-C back while a run is being wound up (results
   flushed, FMUs terminated and freed), so that an interrupt at any moment never loses
   rows or leaves an FMU half closed.
-* :func:`leave` ends the process, without native teardown when a library was loaded
-  that needs it (:func:`needs_hard_exit`). pythonfmu 0.7's library, loaded and never
-  unloaded, releases its interpreter state twice in its exit-time destructors, a write
-  into freed heap; glibc then sometimes aborts with status 134 after every result was
+* :func:`leave` ends the process at once, without native teardown. pythonfmu 0.7's library,
+  loaded and never unloaded, releases its interpreter state twice in its exit-time destructors,
+  a write into freed heap; glibc then sometimes aborts with status 134 after every result was
   written (README, known limitations). Our own FMUs carry a shim that prevents it
-  (:mod:`fmus.pythonfmu_shim`); a pythonfmu FMU from elsewhere does not. The command
-  line, the test session, the benchmarks and the examples leave through here once their
-  output is flushed, so skipping the teardown loses nothing.
+  (:mod:`fmus.pythonfmu_shim`); a pythonfmu FMU from elsewhere does not: once one is loaded
+  (:func:`needs_hard_exit`), a process that ends normally, with any exit status, skips the C
+  library's exit handlers by itself (:func:`skip_native_exit_handlers`, armed at exit), so a
+  script or a notebook kernel needs no exit call of its own. The command line leaves through
+  :func:`leave` once its output is flushed (after an interrupt it must; otherwise the teardown
+  only costs time), and so do the test session and the benchmarks.
 """
 from __future__ import annotations
 
@@ -117,6 +119,37 @@ def write_file(path, text: str) -> None:
     with open(tmp, "w") as fh:
         fh.write(text)
     os.replace(tmp, path)
+
+
+def skip_native_exit_handlers() -> bool:
+    """Make the C library's ``exit`` end the process at once with its status, skipping the exit handlers
+    registered so far (the exit-time destructors of every loaded library, pythonfmu's among them); True if
+    armed. Called at the end of a normal exit, once the interpreter's own exit work (``atexit``, flushed
+    streams) is done or under way: glibc's ``on_exit`` runs ``_exit(status)`` before the handlers registered
+    before it. Where the C library has no ``on_exit`` (not glibc), nothing is done: False."""
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None)
+        on_exit, quick = libc.on_exit, libc._exit
+    except (OSError, AttributeError):
+        return False
+    on_exit.argtypes, on_exit.restype = [ctypes.c_void_p, ctypes.c_void_p], ctypes.c_int
+    return on_exit(ctypes.cast(quick, ctypes.c_void_p).value, None) == 0   # _exit(status), the argument unused
+
+
+@atexit.register
+def arm_quick_exit() -> None:
+    """At a normal exit: skip the native teardown (:func:`skip_native_exit_handlers`) if a library that needs
+    it was loaded (:func:`needs_hard_exit`). Registered at import, so it runs after every ``atexit``
+    function registered later (they are called last in, first out)."""
+    if needs_hard_exit():
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError, AttributeError):
+                pass
+        skip_native_exit_handlers()
 
 
 def leave(code: int, hard: bool = False) -> None:

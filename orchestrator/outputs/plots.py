@@ -1,4 +1,8 @@
-"""PNG plots of a run and of a comparison (matplotlib, no screen needed)."""
+"""PNG plots of a run and of a comparison (matplotlib, no screen needed).
+
+No backend is chosen here: a figure is saved to a file whatever the backend, and a notebook's inline
+backend stays as it is. The command line chooses Agg before anything imports pyplot
+(:func:`orchestrator.cli.entry`), and so does :class:`PlotProcess` for its own process."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,9 +13,7 @@ from ..cosim.recording import signal_columns
 
 
 def pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
+    """matplotlib.pyplot, imported on first use, on the backend the process has (never chosen here)."""
     import matplotlib.pyplot as plt
 
     return plt
@@ -194,15 +196,17 @@ class PlotProcess:
     """
 
     def __init__(self):
+        import os
         import subprocess
         import sys
         import tempfile
 
         self._err = tempfile.TemporaryFile()
+        env = {**os.environ, "MPLBACKEND": "Agg"}       # a process of its own, which only writes files
         try:
             self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import _plot_from_pipe; "
                                            "_plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                          stderr=self._err)
+                                          stderr=self._err, env=env)
         except OSError:
             self._proc = None
 

@@ -1,9 +1,33 @@
-"""What a scenario needs before it runs: our FMUs that it names, built where needed, and our planner's settings."""
+"""What a scenario needs before it runs: the caller's choices applied (planner mode, plant), our FMUs that it
+names, built where needed, and our planner's settings."""
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from ..common.errors import ScenarioError
+
+
+def with_choices(scenario, mode=None, plant=None, plant_interface=None):
+    """A copy of ``scenario`` with the planner's ``mode`` ("cartesian" or "combined"), the ``plant`` (an FMU file,
+    relative to the current folder, or the name of one of ours, built where needed) and the plant's
+    ``plant_interface`` ("co_simulation" or "model_exchange") replaced where given (None: the scenario's)."""
+    if plant:
+        from fmus import BUILT_IN
+
+        path = Path(plant)
+        if path.is_file():
+            scenario = scenario.with_fmu("plant", str(path.resolve()), plant_interface)
+        elif plant in BUILT_IN:           # one of ours by name: built into the FMU folder when needed
+            scenario = scenario.with_fmu("plant", plant, plant_interface)
+        else:
+            raise ScenarioError(f"plant {plant}: no such FMU file, nor one of our FMUs ({', '.join(BUILT_IN)})",
+                                argument="plant")
+    elif plant_interface:
+        scenario = scenario.with_fmu("plant", scenario.fmu("plant").fmu, plant_interface)
+    if mode:
+        scenario = scenario.with_parameters("planner", mode=mode)
+    return scenario
 
 
 def built_fmus(fmu_dir, scenario) -> dict:

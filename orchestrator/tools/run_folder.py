@@ -27,21 +27,44 @@ def output_every(scenario, output_interval) -> int:
     return every
 
 
-def recording_observers(scenario, csv_path: Path, every: int = 1):
-    """What ``run`` records a scenario with: [results.csv streamed by a background writer (a row
-    every ``every`` master steps), the metrics (only the generic ones without [metrics]), the plot
-    data], the planner's mode and its waypoints (m). The speed benchmark records with the same."""
+def metrics_observer(scenario):
+    """(the observer that computes a run's metrics, the planner's mode, its waypoints (m)): the scenario's
+    [metrics] (:class:`~orchestrator.outputs.metrics.MetricsObserver`), or only the generic ones without it."""
     from ..outputs.metrics import MetricsObserver, RunMetrics
-    from ..outputs.plots import PlotData
-    from ..outputs.results_csv import CsvWriter
 
     settings = planner_settings(scenario)
     mode = settings.mode if settings is not None else ""
     waypoints = settings.waypoint_array() if settings is not None else None
     metrics = MetricsObserver(scenario.metrics, scenario.step_size, mode, waypoints) if scenario.metrics \
         else RunMetrics(scenario.step_size)
+    return metrics, mode, waypoints
+
+
+def recording_observers(scenario, csv_path: Path, every: int = 1):
+    """What ``run`` records a scenario with: [results.csv streamed by a background writer (a row
+    every ``every`` master steps), the metrics (:func:`metrics_observer`), the plot data], the planner's
+    mode and its waypoints (m). The speed benchmark records with the same."""
+    from ..outputs.plots import PlotData
+    from ..outputs.results_csv import CsvWriter
+
+    metrics, mode, waypoints = metrics_observer(scenario)
     observers = [CsvWriter(csv_path, every), metrics, PlotData(scenario.metrics, scenario.step_size)]
     return observers, mode, waypoints
+
+
+def run_summary(metrics, results, pacer=None) -> dict:
+    """What metrics.json holds: the metrics observer's result for the finished run (``results``, the master's
+    Results), which FMU ended it (``stopped_by``) and, for a paced run, the pacer's report (``realtime``)."""
+    summary = metrics.result(results.wall_time_s, results.calculated)
+    summary["stopped_by"] = results.stopped_by
+    if pacer is not None:
+        summary["realtime"] = pacer.report()
+    return summary
+
+
+def tell(line: str) -> None:
+    """A line about the run (an algebraic loop found, a key ignored) on stderr, as the command line says it."""
+    print(f"delta-cosim: {line}", file=sys.stderr, flush=True)
 
 
 def run_into_folder(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None,
@@ -71,19 +94,15 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     _, metrics, plot_data = observers
     pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
     try:
-        results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer,
-                      report=lambda line: print(f"delta-cosim: {line}", file=sys.stderr, flush=True))
+        results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer, report=tell)
     except CosimError as exc:
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
         write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")
         raise
-    summary = metrics.result(results.wall_time_s, results.calculated)
-    summary["stopped_by"] = results.stopped_by
+    summary = run_summary(metrics, results, pacer)
     if results.stopped_by is not None:
         print(f"delta-cosim: FMU '{results.stopped_by['fmu']}' ended the simulation at "
               f"t = {results.stopped_by['time']:g} s", file=sys.stderr)
-    if pacer is not None:
-        summary["realtime"] = pacer.report()
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
     if plotter is not None and scenario.metrics:
         plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")

@@ -1,0 +1,185 @@
+"""The public face: :func:`run` a scenario from Python and get its :class:`~orchestrator.results.Results`.
+
+``orchestrator.run()`` is the command line's ``delta-cosim run`` without the folder: the same scenario, the
+same FMUs (built where needed), the same rows and the same metrics, kept in memory (or handed to observers)
+instead of written to results.csv and metrics.json.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .common.errors import CosimError, ScenarioError
+from .system import scenario as scenarios
+from .system.scenario import Scenario
+
+__all__ = ["run", "load_scenario", "builtin_scenarios"]
+
+
+def builtin_scenarios() -> dict:
+    """The scenarios that come with the package.
+
+    Returns
+    -------
+    dict
+        ``{name: path}``, e.g. ``"star"`` (the paper's experiment, the default), ``"star_multibody"`` (its
+        plant the MuJoCo model) and ``"star_time_optimal"`` (the plan re-timed by TOPP-RA).
+    """
+    return {p.stem: p for p in sorted(scenarios.SCENARIO_DIR.glob("*.toml"))}
+
+
+def load_scenario(scenario=None, stop_time=None) -> Scenario:
+    """Read a scenario.
+
+    Parameters
+    ----------
+    scenario : str, os.PathLike, Scenario or None
+        A built-in scenario's name (:func:`builtin_scenarios`), the path of a scenario TOML file, an SSP
+        archive, an OSP system structure or an FMU file (run alone on its DefaultExperiment), or a
+        :class:`~orchestrator.system.scenario.Scenario`; None: the paper's star.
+    stop_time : float, optional
+        The simulated time, s, in place of the scenario's.
+
+    Returns
+    -------
+    Scenario
+        The scenario, checked (its FMUs are not opened yet).
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing or wrong; the message names the file, the key and the value.
+
+    Examples
+    --------
+    >>> import orchestrator
+    >>> orchestrator.load_scenario("star_multibody").fmu("plant").fmu
+    'DeltaMultibody'
+    """
+    if isinstance(scenario, Scenario):
+        return scenario if stop_time is None else scenario.with_times(stop_time=stop_time)
+    if scenario is not None and _is_a_name(scenario):
+        named = builtin_scenarios()
+        if str(scenario) not in named:
+            raise ScenarioError(f"scenario {str(scenario)!r}: no such file, nor a built-in scenario "
+                                f"({', '.join(named)})", argument="scenario")
+        scenario = named[str(scenario)]
+    return scenarios.load_scenario(scenario, stop_time)
+
+
+def _is_a_name(scenario) -> bool:
+    """Whether ``scenario`` is a bare name (no folder, no suffix) that is not a file here: a built-in's name."""
+    path = Path(scenario)
+    if path.suffix or len(path.parts) != 1:
+        return False
+    try:
+        return not path.exists()
+    except OSError:          # a name the file system refuses (too long): not a file here
+        return True
+
+
+def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface=None, fmu_dir="build/fmus",
+        observers=(), progress=False, keep=True):
+    """Co-simulate a scenario, as ``delta-cosim run`` does, and return what it recorded.
+
+    Parameters
+    ----------
+    scenario : str, os.PathLike, Scenario or None
+        What to run (:func:`load_scenario`): a built-in name (``"star"``, ``"star_multibody"``,
+        ``"star_time_optimal"``), a path, or a Scenario; None: the paper's star.
+    stop_time : float, optional
+        The simulated time, s (default: the scenario's).
+    mode : {"cartesian", "combined"}, optional
+        The planner's method (default: the scenario's).
+    plant : str, optional
+        A plant FMU file that meets the plant contract, or the name of one of ours (``"DeltaPlantNative"``,
+        ``"DeltaPlantNative3"``, ``"DeltaMultibody"``), in place of the scenario's.
+    plant_interface : {"co_simulation", "model_exchange"}, optional
+        The plant FMU's interface (default: co-simulation if it has it).
+    fmu_dir : str or os.PathLike
+        Where our FMUs that the scenario names are built when missing or older than their sources,
+        relative to the current folder.
+    observers : sequence
+        Each called with every chunk of rows as results.csv would receive them: a callable ``f(rows)`` gets a
+        list of rows, each ``[time, value, ...]`` in results.csv's column order, the values as recorded; an
+        observer object of this project (``start``, ``chunk``, ``finish``:
+        :mod:`orchestrator.cosim.recording`) is handed the chunks as the master gives them.
+    progress : bool
+        Show a progress bar on stderr.
+    keep : bool
+        Keep the rows in memory, in the Results (default). False keeps none (for long runs: the observers see
+        every row; the metrics are computed all the same).
+
+    Returns
+    -------
+    Results
+        The recorded rows (:class:`~orchestrator.results.Results`: ``time``, ``column``, ``vector``,
+        ``to_pandas``, ``plot``) and ``metrics``, the dict metrics.json holds.
+
+    Raises
+    ------
+    ScenarioError
+        The scenario or an argument is wrong, an FMU does not fit its role, or one of our FMUs cannot be
+        built here (the message names the extra to install); nothing was run.
+    InitialisationError
+        An FMU refused its parameters or failed to initialise (a ScenarioError).
+    FmuFileError
+        An FMU file cannot be used.
+    CosimError
+        An FMU failed, or the run was interrupted; its ``results`` hold the rows kept up to then.
+
+    Examples
+    --------
+    >>> import orchestrator
+    >>> r = orchestrator.run(stop_time=2.0)                          # doctest: +SKIP
+    >>> r.metrics["peak_tracking_error_rad"]                          # doctest: +SKIP
+    >>> fig = r.plot("plant.theta", "planner.theta_ref")              # doctest: +SKIP
+    >>> df = orchestrator.run("star_multibody", stop_time=2.0).to_pandas()   # doctest: +SKIP
+    """
+    from .cosim.master import run as run_master
+    from .cosim.recording import MemoryObserver
+    from .outputs.progress import Progress
+    from .results import Results
+    from .tools.prepare import built_fmus, with_choices
+    from .tools.run_folder import metrics_observer, run_summary, tell
+
+    chosen = with_choices(load_scenario(scenario, stop_time), mode, plant, plant_interface)
+    paths = built_fmus(fmu_dir, chosen)
+    metrics, _, _ = metrics_observer(chosen)
+    memory = MemoryObserver() if keep else None
+    handed = [metrics] + ([memory] if memory is not None else []) + [as_observer(o) for o in observers]
+    label = Path(chosen.source).stem
+    try:
+        done = run_master(chosen, paths, Progress(label) if progress else None, observers=handed,
+                          report=tell)
+    except CosimError as exc:
+        exc.results = Results.of(exc.results, {}, *(memory.arrays() if memory is not None else ()))
+        raise
+    return Results.of(done, run_summary(metrics, done), *(memory.arrays() if memory is not None else ()))
+
+
+class RowsObserver:
+    """A callable ``f(rows)`` as an observer: each chunk as a list of rows, ``[time, value, ...]``, the values as
+    recorded (Python floats, or the objects of a column of Strings or Binary)."""
+
+    def __init__(self, f):
+        self.f = f
+
+    def start(self, names, steps, fmu_steps):
+        pass
+
+    def chunk(self, k, t, rows):
+        self.f([[ti, *row] for ti, row in zip(t.tolist(), rows.tolist())])
+
+    def finish(self, complete):
+        pass
+
+
+def as_observer(observer):
+    """``observer`` as the master takes it: an object with ``chunk`` as it is, a callable as a
+    :class:`RowsObserver`; anything else is a TypeError."""
+    if hasattr(observer, "chunk"):
+        return observer
+    if callable(observer):
+        return RowsObserver(observer)
+    raise TypeError(f"observers: {observer!r} is neither a callable f(rows) nor an observer object "
+                    f"(start, chunk, finish)")
