@@ -10,6 +10,7 @@ from pathlib import Path
 
 from .common.errors import CosimError, ScenarioError
 from .system import scenario as scenarios
+from .system.load import load_scenario as load_scenario_file
 from .system.scenario import Scenario
 
 __all__ = ["run", "load_scenario", "builtin_scenarios"]
@@ -63,7 +64,7 @@ def load_scenario(scenario=None, stop_time=None) -> Scenario:
             raise ScenarioError(f"scenario {str(scenario)!r}: no such file, nor a built-in scenario "
                                 f"({', '.join(named)})", argument="scenario")
         scenario = named[str(scenario)]
-    return scenarios.load_scenario(scenario, stop_time)
+    return load_scenario_file(scenario, stop_time)
 
 
 def _is_a_name(scenario) -> bool:
