@@ -161,18 +161,23 @@ def _code_strings(tree):
 
 
 def test_module_paths_in_strings_name_real_modules():
+    """``orchestrator.x.y`` in a string (a subprocess's ``-c`` or ``-m``, a wrapped attribute) names a module, or
+    an attribute of the longest module it starts with."""
+    import importlib
+
     missing = []
     for path in _sources("orchestrator", "fmus", "benchmarks", "examples", "tests"):
         for node in _code_strings(ast.parse(path.read_text())):
-            line, text = node.lineno, node.value
-            for dotted in re.findall(r"\borchestrator(?:\.[a-z_][a-z_0-9]*)+", text):
+            for dotted in re.findall(r"\borchestrator(?:\.[A-Za-z_][A-Za-z_0-9]*)+", node.value):
                 parts = dotted.split(".")
-                for k in range(len(parts), 0, -1):
-                    base = ROOT / Path(*parts[:k])
-                    if base.with_suffix(".py").is_file() or (base / "__init__.py").is_file():
-                        break
-                if k == 1 and len(parts) > 1 and not (ROOT / parts[0] / f"{parts[1]}.py").is_file():
-                    missing.append(f"{path.relative_to(ROOT)}:{line} names {dotted}")
+                k = max(k for k in range(1, len(parts) + 1)
+                        if (ROOT / Path(*parts[:k])).with_suffix(".py").is_file()
+                        or (ROOT / Path(*parts[:k]) / "__init__.py").is_file())
+                target = importlib.import_module(".".join(parts[:k]))
+                for attr in parts[k:]:
+                    target = getattr(target, attr, None)
+                if target is None:
+                    missing.append(f"{path.relative_to(ROOT)}:{node.lineno} names {dotted}")
     assert not missing, "\n".join(missing)
 
 

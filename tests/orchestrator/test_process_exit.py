@@ -8,7 +8,7 @@ import pytest
 
 SCRIPT = """
 import sys
-from orchestrator.fmi.fmu import open_fmu
+from orchestrator.fmi.factory import open_fmu
 from orchestrator.common.process import needs_hard_exit
 with open_fmu(sys.argv[1], "gain") as fmu:
     fmu.instantiate(0.0, 1.0)
