@@ -1,4 +1,6 @@
-"""What a scenario needs before it runs: our FMUs that it names, built where needed, and our planner's settings."""
+"""What a scenario needs before it runs: our FMUs that it names, built where needed (:func:`built_fmus`), and our
+planner's settings (:func:`planner_settings`); and the ``build`` command, which builds them all
+(:func:`add_parser`, :func:`cmd_build`)."""
 from __future__ import annotations
 
 import sys
@@ -36,3 +38,26 @@ def planner_settings(scenario):
         return PlannerSettings.from_parameters(spec.parameters)
     except (ParameterError, TypeError, ValueError, ArithmeticError):
         return None
+
+
+def add_parser(subparsers) -> None:
+    """The ``build`` command and its arguments, in ``subparsers`` (of :func:`orchestrator.cli.build_parser`)."""
+    b = subparsers.add_parser("build", help="build every FMU of this project (one whose extra or compiler is "
+                                            "missing is skipped, with a line saying why)")
+    b.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    b.set_defaults(func=cmd_build)
+
+
+def cmd_build(args) -> None:
+    """Every FMU of this project into the output folder, a line each; then a line for each one skipped, saying
+    why (its extra or compiler is missing)."""
+    from fmus import BUILT_IN
+    from fmus.build import build_fmus, unavailable
+    from fmus.pythonfmu_shim import unavailable_reason as shim_missing
+
+    for name, path in build_fmus(args.out).items():
+        print(f"{name}: {path}")
+    skipped = [unavailable(n) for n in BUILT_IN if unavailable(n) is not None]
+    for line in dict.fromkeys(skipped + [shim_missing()]):
+        if line:
+            print(line)

@@ -1,4 +1,5 @@
-"""A run into a folder, as ``delta-cosim run`` makes it: results.csv streamed, then metrics.json and the figures.
+"""A run into a folder, as ``delta-cosim run`` makes it: results.csv streamed, then metrics.json and the figures;
+and the ``run`` command itself (:func:`add_parser`, :func:`cmd_run`, its printed :func:`summary`).
 
 The command line, the sweep's tasks and the benchmarks run scenarios through :func:`run_into_folder`.
 """
@@ -11,7 +12,8 @@ from pathlib import Path
 from ..common.errors import CosimError, ScenarioError
 from ..common.process import write_file
 from ..outputs.progress import Progress
-from .prepare import planner_settings
+from .arguments import SCENARIO_FILES, add_run_options, add_scenario, scenario_from_args
+from .prepare import built_fmus, planner_settings
 
 
 def output_every(scenario, output_interval) -> int:
@@ -92,3 +94,82 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
 
         outputs_plot(plot_data, out_dir, f"({Path(scenario.source).name})")
     return summary, plot_data
+
+
+def add_parser(subparsers) -> None:
+    """The ``run`` command and its arguments, in ``subparsers`` (of :func:`orchestrator.cli.build_parser`)."""
+    p = subparsers.add_parser("run", help="co-simulate one scenario (default: the paper's star)")
+    add_scenario(p, SCENARIO_FILES + "; or an FMU file, run alone on its DefaultExperiment")
+    p.add_argument("--mode", choices=("cartesian", "combined"), help="planner mode (overrides the scenario)")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace communication points to the wall clock (hardware in the loop); metrics.json "
+                        "then reports missed deadlines and lateness under 'realtime'")
+    p.add_argument("--realtime-factor", type=float, metavar="F",
+                   help="with --realtime: simulated seconds per wall-clock second (default 1; 2 is twice "
+                        "as fast)")
+    p.add_argument("--interface", choices=("co_simulation", "model_exchange"),
+                   help="with FILE.fmu: the interface to run (default: co-simulation if it has it)")
+    p.add_argument("--step-size", type=float, metavar="S",
+                   help="with FILE.fmu: the communication step in s (default: its DefaultExperiment "
+                        "stepSize, else (stop - start) / 500)")
+    p.add_argument("--tolerance", type=float, metavar="T",
+                   help="with FILE.fmu: relative tolerance of a model-exchange integration (default 1e-8)")
+    p.add_argument("--input", metavar="FILE.csv",
+                   help="with FILE.fmu: feed its inputs from a CSV file (time in s, then input names)")
+    add_run_options(p, "run")
+    p.set_defaults(func=cmd_run)
+
+
+def cmd_run(args) -> None:
+    """``delta-cosim run``: the scenario into the output folder (:func:`run_into_folder`), then its :func:`summary`.
+    ``args.realtime_factor`` is a real-time factor > 0 when ``args.realtime`` is set (the command line
+    checks that), else None."""
+    from ..outputs.plots import PlotProcess
+
+    plotter = PlotProcess()     # first: it imports matplotlib on the other core while this one prepares the run
+    try:
+        scenario = scenario_from_args(args, args.mode)
+        paths = built_fmus(args.fmu_dir, scenario)
+        out = Path(args.out)
+        factor = (1.0 if args.realtime_factor is None else args.realtime_factor) if args.realtime else None
+        if factor is not None and not factor > 0.0:
+            raise ScenarioError(f"realtime_factor {factor!r} must be a number > 0", argument="realtime_factor")
+        metrics, _ = run_into_folder(scenario, paths, out, "run", args.output_interval, realtime=factor,
+                                     plotter=plotter)
+    finally:
+        plotter.close()
+    print(summary(metrics, out))
+
+
+def _joints(values, scale: float = 1.0, digits: int = 3) -> str:
+    return " ".join(f"{x * scale:9.{digits}f}" for x in values)
+
+
+def summary(metrics: dict, out_dir: Path) -> str:
+    """What ``run`` prints: the steps and the wall time, then (with [metrics]) the plan and each joint's
+    tracking errors (mrad), torques (N*m) and torque rates (N*m/s), and what was written where."""
+    f = _joints
+    own = {f"{step * 1e3:g} ms" for step in metrics.get("fmu_steps_s", {}).values()}
+    rates = "" if len(own) <= 1 else " (" + ", ".join(f"{name} {step * 1e3:g} ms" for name, step in
+                                                     metrics["fmu_steps_s"].items()) + ")"
+    lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms"
+             f"{rates} in {metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
+    if "peak_tracking_error_rad" not in metrics:      # a run without [metrics]: it only recorded
+        lines.append(f"written to {out_dir}/ (results.csv, metrics.json, outputs.png)")
+        return "\n".join(lines)
+    if "plan_duration_s" in metrics:
+        scale = metrics.get("plan_time_scale", 1.0)
+        lines.append(f"plan: {metrics['plan_duration_s']:.4g} s" + (f", slowed {scale:.4g}x to meet the joint limits"
+                                                                    if scale != 1.0 else ""))
+    lines += ["                              joint 1   joint 2   joint 3",
+              f"peak tracking error [mrad] {f(metrics['peak_tracking_error_rad'], 1e3)}",
+              f"rms tracking error [mrad]  {f(metrics['rms_tracking_error_rad'], 1e3)}",
+              f"peak torque [N*m]          {f(metrics['peak_torque_Nm'])}",
+              f"rms torque [N*m]           {f(metrics['rms_torque_Nm'])}",
+              f"peak torque rate [N*m/s]   {f(metrics['peak_torque_rate_Nm_per_s'], 1, 1)}"]
+    if "peak_ref_jerk_rad_per_s3" in metrics:
+        lines.append(f"peak ref jerk [rad/s^3]    {f(metrics['peak_ref_jerk_rad_per_s3'], 1, 1)}")
+    if "peak_path_deviation_m" in metrics:
+        lines.append(f"peak path deviation from the straight segments: {metrics['peak_path_deviation_m'] * 1e3:.3f} mm")
+    lines.append(f"written to {out_dir}/ (results.csv, metrics.json, *.png)")
+    return "\n".join(lines)

@@ -215,8 +215,8 @@ def test_a_run_past_its_timeout_is_stopped_and_recorded(tmp_path, fmu_dir):
 
 
 def test_a_killed_run_says_by_what():
-    assert sweep._crash(-11, "run [###] 10%\nlast words\n") == "the run's process was killed by SIGSEGV: last words"
-    assert sweep._crash(134, "") == "the run's process exited with status 134"
+    assert sweep.crash(-11, "run [###] 10%\nlast words\n") == "the run's process was killed by SIGSEGV: last words"
+    assert sweep.crash(134, "") == "the run's process exited with status 134"
 
 
 def test_the_run_and_the_runner_do_not_import_dask():

@@ -1,0 +1,88 @@
+"""What the scenario commands (run, compare, analyze, export-ssp) share: their arguments (the ``add_*``
+functions, for the parsers the tools hand the command line) and the scenario the parsed arguments name
+(:func:`scenario_from_args`).
+
+Light at import, as the command line needs: the scenario modules are imported by the functions that read one.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+SCENARIO_FILES = ("scenario TOML file (default: the paper's star), an SSP archive (.ssp) or an OSP system "
+                  "structure (OspSystemStructure.xml or its folder)")
+"""What ``run`` and ``compare`` read (their positional argument's help)."""
+
+
+def add_scenario(parser, help_: str = SCENARIO_FILES) -> None:
+    """The optional positional ``scenario`` (default: the paper's star)."""
+    parser.add_argument("scenario", nargs="?", help=help_)
+
+
+def add_fmu_dir(parser) -> None:
+    """``--fmu-dir``: where our FMUs are built."""
+    parser.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
+
+
+def add_run_options(parser, name: str) -> None:
+    """What ``run`` and ``compare`` (``name``) both take after their own arguments: the plant in place of the
+    scenario's, the output folder, the stop time, the output interval and ``--fmu-dir``."""
+    parser.add_argument("--plant", help="a plant FMU file that meets the plant contract, or the name of one of "
+                                        "ours (DeltaPlantNative, DeltaPlantNative3, DeltaMultibody), in place of "
+                                        "the scenario's")
+    parser.add_argument("--plant-interface", choices=("co_simulation", "model_exchange"),
+                        help="the plant FMU's interface to use (default: co-simulation if it has it); the "
+                             "master integrates a model-exchange FMU with CVode")
+    parser.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")
+    add_stop_time(parser)
+    parser.add_argument("--output-interval", type=float, metavar="S",
+                        help="write a row of results.csv every S seconds, a multiple of the master step "
+                             "(default: every step); the metrics still use every step")
+    add_fmu_dir(parser)
+
+
+def add_stop_time(parser) -> None:
+    """``--stop-time``: the simulated time, in place of the scenario's."""
+    parser.add_argument("--stop-time", type=float, help="simulated time in s (overrides the scenario)")
+
+
+def scenario_from_args(args, mode=None):
+    """The :class:`~orchestrator.system.scenario.Scenario` the parsed arguments name: the scenario file (a lone
+    FMU: :func:`lone_fmu`) with the stop time, the plant and its interface given, and the planner's ``mode``.
+    Refusals are :class:`~orchestrator.common.errors.ScenarioError` about the argument (``argument="plant"``)."""
+    from ..common.errors import ScenarioError
+    from ..system.reading import scenario_kind
+    from ..system.scenario import load_scenario
+
+    if args.scenario and scenario_kind(args.scenario) == "fmu":
+        return lone_fmu(args)
+    scenario = load_scenario(args.scenario, getattr(args, "stop_time", None))
+    if getattr(args, "plant", None):
+        from fmus import BUILT_IN
+
+        plant = Path(args.plant)
+        if plant.is_file():
+            scenario = scenario.with_fmu("plant", str(plant.resolve()), args.plant_interface)
+        elif args.plant in BUILT_IN:        # one of ours by name: built into the FMU folder when needed
+            scenario = scenario.with_fmu("plant", args.plant, args.plant_interface)
+        else:
+            raise ScenarioError(f"plant {args.plant}: no such FMU file, nor one of our FMUs ({', '.join(BUILT_IN)})",
+                                argument="plant")
+    elif getattr(args, "plant_interface", None):
+        scenario = scenario.with_fmu("plant", scenario.fmu("plant").fmu, args.plant_interface)
+    if mode:
+        scenario = scenario.with_parameters("planner", mode=mode)
+    return scenario
+
+
+def lone_fmu(args):
+    """``run FILE.fmu``: the FMU alone on its DefaultExperiment (:mod:`orchestrator.system.one_fmu`); a plant,
+    its interface or a planner mode given with it is refused."""
+    from ..common.errors import ScenarioError
+    from ..system.one_fmu import fmu_scenario
+
+    for argument in ("plant", "plant_interface", "mode"):
+        if getattr(args, argument, None):
+            raise ScenarioError(f"{argument} applies to a scenario, not to an FMU run alone ({args.scenario})",
+                                argument=argument)
+    return fmu_scenario(args.scenario, args.interface or "", args.stop_time, args.step_size, args.tolerance,
+                        args.input)
