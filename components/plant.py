@@ -50,7 +50,7 @@ class ScalarModel:
         self._meq = params.m_eq
         self._g = params.g
         self._k = params.arm_mass_moment * params.g
-        self._pose, self._accel = _compile(self)
+        self._pose, self._accel, self._rk4 = _compile(self)
 
     def _centres(self, th):
         d, la = self._d, self._la
@@ -239,27 +239,9 @@ class ScalarModel:
         ``start``: :meth:`pose` of ``theta``, when the caller has it (then it is not computed again).
         Returns new (theta, omega) as lists of 3 floats.
         """
-        pose, accel = self._pose, self._accel
-        t0, t1, t2 = float(theta[0]), float(theta[1]), float(theta[2])
-        w0, w1, w2 = float(omega[0]), float(omega[1]), float(omega[2])
-        u0, u1, u2 = float(tau[0]), float(tau[1]), float(tau[2])
-        dt = h / substeps
-        half, sixth = 0.5 * dt, dt / 6.0
-        for _ in range(substeps):
-            a10, a11, a12 = accel(start or pose(t0, t1, t2), w0, w1, w2, u0, u1, u2)
-            start = None
-            v20 = w0 + half * a10; v21 = w1 + half * a11; v22 = w2 + half * a12
-            a20, a21, a22 = accel(pose(t0 + half * w0, t1 + half * w1, t2 + half * w2), v20, v21, v22, u0, u1, u2)
-            v30 = w0 + half * a20; v31 = w1 + half * a21; v32 = w2 + half * a22
-            a30, a31, a32 = accel(pose(t0 + half * v20, t1 + half * v21, t2 + half * v22), v30, v31, v32, u0, u1, u2)
-            v40 = w0 + dt * a30; v41 = w1 + dt * a31; v42 = w2 + dt * a32
-            a40, a41, a42 = accel(pose(t0 + dt * v30, t1 + dt * v31, t2 + dt * v32), v40, v41, v42, u0, u1, u2)
-            t0 = t0 + sixth * (w0 + 2.0 * (v20 + v30) + v40)
-            t1 = t1 + sixth * (w1 + 2.0 * (v21 + v31) + v41)
-            t2 = t2 + sixth * (w2 + 2.0 * (v22 + v32) + v42)
-            w0 = w0 + sixth * (a10 + 2.0 * (a20 + a30) + a40)
-            w1 = w1 + sixth * (a11 + 2.0 * (a21 + a31) + a41)
-            w2 = w2 + sixth * (a12 + 2.0 * (a22 + a32) + a42)
+        t0, t1, t2, w0, w1, w2 = self._rk4(float(theta[0]), float(theta[1]), float(theta[2]), float(omega[0]),
+                                           float(omega[1]), float(omega[2]), float(tau[0]), float(tau[1]),
+                                           float(tau[2]), h / substeps, substeps, start)
         return [t0, t1, t2], [w0, w1, w2]
 
 
@@ -270,18 +252,30 @@ def state_derivative(params: RobotParameters, state, tau):
 
 
 def _compile(model):
-    """(pose, accel) for ``model``: ``pose(t0, t1, t2)`` is :meth:`ScalarModel._centres` and
+    """(pose, accel, rk4) for ``model``: ``pose(t0, t1, t2)`` is :meth:`ScalarModel._centres` and
     :meth:`ScalarModel._fk` as one flat tuple (ValueError when the chains do not close);
     ``accel(pose, w0, w1, w2, tau0, tau1, tau2)`` is :meth:`ScalarModel._terms` at that pose,
-    then the acceleration solve. The same float operations in the same order as those methods:
-    only names change (and, in Cramer's rule for the symmetric M, a cofactor is reused where its
-    mirror is the same product of the same two floats)."""
+    then the acceleration solve; ``rk4(t0, t1, t2, w0, w1, w2, tau0, tau1, tau2, dt, substeps, pose)``
+    is ``substeps`` RK4 steps of dt, each of its four stages the pose and the acceleration written out
+    in one body (no call, no 18-float tuple built and unpacked per stage; ``pose``, that of (t0, t1, t2)
+    or None, spares the first stage its pose). The same float operations in the same order as those
+    methods, for the same floats: only names change, and where a product is already known it is
+    reused or its sign folded in, which IEEE rounding (symmetric in sign) leaves exact:
+
+    * ``la * s`` is ``-z`` of the elbow centre (``z = (-la) * s``) and ``la * c`` is the term of its
+      radius ``d + la * c``;
+    * the Jacobian ``Jx = -Qinv diag(bd)`` is formed as ``q * (-bd)``: three negations instead of nine,
+      the same floats (a product's sign is that of its factors, zeros included);
+    * in Cramer's rule for the symmetric M a cofactor is reused where its mirror is the same product
+      of the same two floats.
+    """
     d, la, lb2 = model._d, model._la, model._lb2
     nla = -la
     ux0, ux1, ux2 = model._ux
     uy0, uy1, uy2 = model._uy
     meq, ieq, grav, km = model._meq, model._ieq, model._g, model._k
     sin, cos, sqrt = math.sin, math.cos, math.sqrt
+    no_assembly = "joint angles do not close the kinematic chains (no assembly)"
 
     def pose(t0, t1, t2):
         s0 = sin(t0); c0 = cos(t0); rad = d + la * c0
@@ -305,7 +299,7 @@ def _compile(model):
         y = (i * i + j * j) / (2.0 * j) - (i / j) * x
         h2 = lb2 - x * x - y * y
         if not h2 >= 0.0:
-            raise ValueError("joint angles do not close the kinematic chains (no assembly)")
+            raise ValueError(no_assembly)
         h = sqrt(h2)
         if ez2 > 0.0:
             h = -h
@@ -317,20 +311,20 @@ def _compile(model):
         a = px - sx0; bb = py - sy0; c = pz - sz0
         dd = px - sx1; e = py - sy1; f = pz - sz1
         g = px - sx2; h = py - sy2; k = pz - sz2
-        cx0 = la * s0 * ux0; cy0 = la * s0 * uy0; cz0 = la * c0
-        cx1 = la * s1 * ux1; cy1 = la * s1 * uy1; cz1 = la * c1
-        cx2 = la * s2 * ux2; cy2 = la * s2 * uy2; cz2 = la * c2
-        bd0 = a * cx0 + bb * cy0 + c * cz0
-        bd1 = dd * cx1 + e * cy1 + f * cz1
-        bd2 = g * cx2 + h * cy2 + k * cz2
+        ls = -sz0; cx0 = ls * ux0; cy0 = ls * uy0; cz0 = la * c0
+        ls = -sz1; cx1 = ls * ux1; cy1 = ls * uy1; cz1 = la * c1
+        ls = -sz2; cx2 = ls * ux2; cy2 = ls * uy2; cz2 = la * c2
+        nb0 = -(a * cx0 + bb * cy0 + c * cz0)
+        nb1 = -(dd * cx1 + e * cy1 + f * cz1)
+        nb2 = -(g * cx2 + h * cy2 + k * cz2)
         A = e * k - f * h; Bc = f * g - dd * k; C = dd * h - e * g
         inv = 1.0 / (a * A + bb * Bc + c * C)
         q00 = A * inv; q01 = (c * h - bb * k) * inv; q02 = (bb * f - c * e) * inv
         q10 = Bc * inv; q11 = (a * k - c * g) * inv; q12 = (c * dd - a * f) * inv
         q20 = C * inv; q21 = (bb * g - a * h) * inv; q22 = (a * e - bb * dd) * inv
-        j00 = -q00 * bd0; j01 = -q01 * bd1; j02 = -q02 * bd2
-        j10 = -q10 * bd0; j11 = -q11 * bd1; j12 = -q12 * bd2
-        j20 = -q20 * bd0; j21 = -q21 * bd1; j22 = -q22 * bd2
+        j00 = q00 * nb0; j01 = q01 * nb1; j02 = q02 * nb2
+        j10 = q10 * nb0; j11 = q11 * nb1; j12 = q12 * nb2
+        j20 = q20 * nb0; j21 = q21 * nb1; j22 = q22 * nb2
         xd0 = j00 * w0 + j01 * w1 + j02 * w2
         xd1 = j10 * w0 + j11 * w1 + j12 * w2
         xd2 = j20 * w0 + j21 * w1 + j22 * w2
@@ -365,4 +359,114 @@ def _compile(model):
                 (r0 * B + r1 * (m00 * m22 - m02 * m02) + r2 * D) / det,
                 (r0 * C + r1 * D + r2 * (m00 * m11 - m01 * m01)) / det)
 
-    return pose, accel
+    def rk4(t0, t1, t2, w0, w1, w2, tau0, tau1, tau2, dt, substeps, P):
+        # the four stages of each step run the body below, which is pose() then accel() written out (keep
+        # the three in step: tests/components/test_fast_paths.py checks them against the reference bit for
+        # bit); a stage takes the angles q, the rates v, and gives the acceleration o
+        half, sixth = 0.5 * dt, dt / 6.0
+        for _ in range(substeps):
+            stage, q0, q1, q2, v0, v1, v2 = 1, t0, t1, t2, w0, w1, w2
+            while True:
+                if P is None:
+                    s0 = sin(q0); c0 = cos(q0); lc0 = la * c0; rad = d + lc0
+                    sx0 = rad * ux0; sy0 = rad * uy0; sz0 = nla * s0
+                    s1 = sin(q1); c1 = cos(q1); lc1 = la * c1; rad = d + lc1
+                    sx1 = rad * ux1; sy1 = rad * uy1; sz1 = nla * s1
+                    s2 = sin(q2); c2 = cos(q2); lc2 = la * c2; rad = d + lc2
+                    sx2 = rad * ux2; sy2 = rad * uy2; sz2 = nla * s2
+                    ax = sx1 - sx0; ay = sy1 - sy0; az = sz1 - sz0
+                    dn = sqrt(ax * ax + ay * ay + az * az)
+                    ex0 = ax / dn; ex1 = ay / dn; ex2 = az / dn
+                    bx = sx2 - sx0; by = sy2 - sy0; bz = sz2 - sz0
+                    i = ex0 * bx + ex1 * by + ex2 * bz
+                    wx = bx - i * ex0; wy = by - i * ex1; wz = bz - i * ex2
+                    j = sqrt(wx * wx + wy * wy + wz * wz)
+                    ey0 = wx / j; ey1 = wy / j; ey2 = wz / j
+                    ez2 = ex0 * ey1 - ex1 * ey0
+                    x = dn / 2.0
+                    y = (i * i + j * j) / (2.0 * j) - (i / j) * x
+                    h2 = lb2 - x * x - y * y
+                    if not h2 >= 0.0:
+                        raise ValueError(no_assembly)
+                    h = sqrt(h2)
+                    if ez2 > 0.0:
+                        h = -h
+                    px = sx0 + x * ex0 + y * ey0 + h * (ex1 * ey2 - ex2 * ey1)
+                    py = sy0 + x * ex1 + y * ey1 + h * (ex2 * ey0 - ex0 * ey2)
+                    pz = sz0 + x * ex2 + y * ey2 + h * ez2
+                else:
+                    sx0, sy0, sz0, s0, c0, sx1, sy1, sz1, s1, c1, sx2, sy2, sz2, s2, c2, px, py, pz = P
+                    P, lc0, lc1, lc2 = None, la * c0, la * c1, la * c2
+                a = px - sx0; bb = py - sy0; c = pz - sz0
+                dd = px - sx1; e = py - sy1; f = pz - sz1
+                g = px - sx2; h = py - sy2; k = pz - sz2
+                ls = -sz0; cx0 = ls * ux0; cy0 = ls * uy0
+                ls = -sz1; cx1 = ls * ux1; cy1 = ls * uy1
+                ls = -sz2; cx2 = ls * ux2; cy2 = ls * uy2
+                nb0 = -(a * cx0 + bb * cy0 + c * lc0)
+                nb1 = -(dd * cx1 + e * cy1 + f * lc1)
+                nb2 = -(g * cx2 + h * cy2 + k * lc2)
+                A = e * k - f * h; Bc = f * g - dd * k; C = dd * h - e * g
+                inv = 1.0 / (a * A + bb * Bc + c * C)
+                q00 = A * inv; q01 = (c * h - bb * k) * inv; q02 = (bb * f - c * e) * inv
+                q10 = Bc * inv; q11 = (a * k - c * g) * inv; q12 = (c * dd - a * f) * inv
+                q20 = C * inv; q21 = (bb * g - a * h) * inv; q22 = (a * e - bb * dd) * inv
+                j00 = q00 * nb0; j01 = q01 * nb1; j02 = q02 * nb2
+                j10 = q10 * nb0; j11 = q11 * nb1; j12 = q12 * nb2
+                j20 = q20 * nb0; j21 = q21 * nb1; j22 = q22 * nb2
+                xd0 = j00 * v0 + j01 * v1 + j02 * v2
+                xd1 = j10 * v0 + j11 * v1 + j12 * v2
+                xd2 = j20 * v0 + j21 * v1 + j22 * v2
+                bx0 = xd0 + cx0 * v0; by0 = xd1 + cy0 * v0; bz0 = xd2 + lc0 * v0
+                bx1 = xd0 + cx1 * v1; by1 = xd1 + cy1 * v1; bz1 = xd2 + lc1 * v1
+                bx2 = xd0 + cx2 * v2; by2 = xd1 + cy2 * v2; bz2 = xd2 + lc2 * v2
+                r0 = (bx0 * xd0 + by0 * xd1 + bz0 * xd2
+                      + (bx0 * cx0 + by0 * cy0 + bz0 * lc0 + la * v0 * (c0 * (a * ux0 + bb * uy0) - c * s0)) * v0)
+                r1 = (bx1 * xd0 + by1 * xd1 + bz1 * xd2
+                      + (bx1 * cx1 + by1 * cy1 + bz1 * lc1 + la * v1 * (c1 * (dd * ux1 + e * uy1) - f * s1)) * v1)
+                r2 = (bx2 * xd0 + by2 * xd1 + bz2 * xd2
+                      + (bx2 * cx2 + by2 * cy2 + bz2 * lc2 + la * v2 * (c2 * (g * ux2 + h * uy2) - k * s2)) * v2)
+                b0 = -(q00 * r0 + q01 * r1 + q02 * r2)
+                b1 = -(q10 * r0 + q11 * r1 + q12 * r2)
+                b2 = -(q20 * r0 + q21 * r1 + q22 * r2) + grav
+                r0 = tau0 + km * c0 - meq * (j00 * b0 + j10 * b1 + j20 * b2)
+                r1 = tau1 + km * c1 - meq * (j01 * b0 + j11 * b1 + j21 * b2)
+                r2 = tau2 + km * c2 - meq * (j02 * b0 + j12 * b1 + j22 * b2)
+                m00 = ieq + meq * (j00 * j00 + j10 * j10 + j20 * j20)
+                m11 = ieq + meq * (j01 * j01 + j11 * j11 + j21 * j21)
+                m22 = ieq + meq * (j02 * j02 + j12 * j12 + j22 * j22)
+                m01 = meq * (j00 * j01 + j10 * j11 + j20 * j21)
+                m02 = meq * (j00 * j02 + j10 * j12 + j20 * j22)
+                m12 = meq * (j01 * j02 + j11 * j12 + j21 * j22)
+                A = m11 * m22 - m12 * m12
+                B = m12 * m02 - m01 * m22
+                C = m01 * m12 - m11 * m02
+                det = m00 * A + m01 * B + m02 * C
+                D = m02 * m01 - m00 * m12
+                o0 = (r0 * A + r1 * B + r2 * C) / det
+                o1 = (r0 * B + r1 * (m00 * m22 - m02 * m02) + r2 * D) / det
+                o2 = (r0 * C + r1 * D + r2 * (m00 * m11 - m01 * m01)) / det
+                if stage == 1:
+                    a10 = o0; a11 = o1; a12 = o2
+                    q0 = t0 + half * w0; q1 = t1 + half * w1; q2 = t2 + half * w2
+                    v0 = v20 = w0 + half * o0; v1 = v21 = w1 + half * o1; v2 = v22 = w2 + half * o2
+                elif stage == 2:
+                    a20 = o0; a21 = o1; a22 = o2
+                    q0 = t0 + half * v20; q1 = t1 + half * v21; q2 = t2 + half * v22
+                    v0 = v30 = w0 + half * o0; v1 = v31 = w1 + half * o1; v2 = v32 = w2 + half * o2
+                elif stage == 3:
+                    a30 = o0; a31 = o1; a32 = o2
+                    q0 = t0 + dt * v30; q1 = t1 + dt * v31; q2 = t2 + dt * v32
+                    v0 = v40 = w0 + dt * o0; v1 = v41 = w1 + dt * o1; v2 = v42 = w2 + dt * o2
+                else:
+                    break
+                stage += 1
+            t0 = t0 + sixth * (w0 + 2.0 * (v20 + v30) + v40)
+            t1 = t1 + sixth * (w1 + 2.0 * (v21 + v31) + v41)
+            t2 = t2 + sixth * (w2 + 2.0 * (v22 + v32) + v42)
+            w0 = w0 + sixth * (a10 + 2.0 * (a20 + a30) + o0)
+            w1 = w1 + sixth * (a11 + 2.0 * (a21 + a31) + o1)
+            w2 = w2 + sixth * (a12 + 2.0 * (a22 + a32) + o2)
+        return t0, t1, t2, w0, w1, w2
+
+    return pose, accel, rk4

@@ -175,3 +175,31 @@ def test_acceleration_and_rk4_closures_equal_the_method_by_method_model(split):
         assert bits(flat(model.rk4_step(th, w, tau, 5e-4, substeps))) == bits(want)
         assert bits(flat(model.rk4_step(th, w, tau, 5e-4, substeps, model.pose(th)))) == bits(want)
     assert checked > 2000
+
+
+@pytest.mark.parametrize("split", ["paper", "uniform_rod"])
+def test_rk4_and_acceleration_closures_equal_the_reference_where_values_are_zero(split):
+    """The closures fold signs and reuse products (``q * (-bd)`` for ``(-q) * bd``, ``-z`` of an elbow for
+    ``la * sin``): the same floats also where many of them are zeros of either sign: at rest, without
+    torque, at zero and negative-zero angles, with rates and torques that are small whole numbers."""
+    model, rng = ScalarModel(RobotParameters(passive_link_split=split)), random.Random(7)
+    angles = [0.0, -0.0, 0.17135, -0.17135, 0.5, 1.0]
+    checked = 0
+    for n in range(1500):
+        th = [rng.choice(angles) if rng.random() < 0.5 else rng.uniform(-0.4, 1.0) for _ in range(3)]
+        w = [rng.choice([0.0, -0.0, 1.0, -1.0, 2.0]) for _ in range(3)]
+        tau = [rng.choice([0.0, -0.0, 1.0, -1.0]) for _ in range(3)]
+        try:
+            want = _reference_acceleration(model, th, w, tau)
+        except (ValueError, ZeroDivisionError):
+            continue
+        checked += 1
+        assert bits(model.acceleration(th, w, tau)) == bits(want)
+        substeps = 1 + n % 2
+        try:
+            want = _reference_rk4(model, th, w, tau, 5e-4, substeps)
+        except (ValueError, ZeroDivisionError):
+            continue
+        assert bits(flat(model.rk4_step(th, w, tau, 5e-4, substeps))) == bits(want)
+        assert bits(flat(model.rk4_step(th, w, tau, 5e-4, substeps, model.pose(th)))) == bits(want)
+    assert checked > 1000
