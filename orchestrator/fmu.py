@@ -12,6 +12,7 @@ whether its library may be unloaded) comes from a :class:`~orchestrator.policy.L
 """
 from __future__ import annotations
 
+import ctypes
 import io
 import re
 import stat
@@ -498,8 +499,14 @@ class Fmu:
 
     def _raw(self, function: str):
         """fmpy's ctypes function itself (argument types set, no Python wrapper): for the calls the master
-        makes every step. Its status is checked by :meth:`_check`."""
-        return self._slave._functions[function]
+        makes every step. Its status is checked by :meth:`_check`. Under a policy that holds the GIL
+        (an FMU whose calls run Python under it, pythonfmu's), the same C function called the way
+        ctypes calls a PyDLL's: the GIL stays held, so the FMU's PyGILState_Ensure finds it held
+        instead of waiting to take it back."""
+        fn = self._slave._functions[function]
+        if self.policy.hold_gil:
+            fn = ctypes.PYFUNCTYPE(fn.restype, *fn.argtypes)(ctypes.cast(fn, ctypes.c_void_p).value)
+        return fn
 
     def _check(self, call: str, status: int):
         """Raise FmuError for a status worse than warning, as :meth:`_call` does for fmpy's wrappers."""

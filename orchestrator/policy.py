@@ -12,6 +12,9 @@ exporters is decided here and handed to it as a :class:`LoadPolicy`.
   when the process leaves). With the library loaded, the process must also leave
   without native teardown: pythonfmu 0.7 releases its static interpreter state twice
   in its exit-time destructors, a write into freed heap (README, known limitations).
+  Its every call runs Python code in this process under the GIL (PyGILState_Ensure), so the
+  calls the master makes every step keep the GIL instead of releasing it for the FMU to take
+  straight back (``hold_gil``: about a tenth of what such a call costs).
 * :data:`PYTHONFMU_SHIMMED`: the same with our bootstrap library in front
   (``resources/pythonfmu_shim.txt``, :mod:`fmus.pythonfmu_shim`), which resets that
   state once, in time: such a process may exit normally.
@@ -32,11 +35,12 @@ class LoadPolicy:
     name: str                       #: for messages
     share_extraction: bool          #: one extraction (and library) per FMU file per process, never unloaded
     hard_exit: bool = False         #: once loaded, the process must leave without native teardown
+    hold_gil: bool = False          #: the per-step calls (get, set, doStep) keep the GIL held (ctypes' PyDLL way)
 
 
 STANDARD = LoadPolicy("standard", share_extraction=False)
-PYTHONFMU = LoadPolicy("pythonfmu", share_extraction=True, hard_exit=True)
-PYTHONFMU_SHIMMED = LoadPolicy("pythonfmu with the delta-cosim shim", share_extraction=True)
+PYTHONFMU = LoadPolicy("pythonfmu", share_extraction=True, hard_exit=True, hold_gil=True)
+PYTHONFMU_SHIMMED = LoadPolicy("pythonfmu with the delta-cosim shim", share_extraction=True, hold_gil=True)
 SHIM_MARK = "resources/pythonfmu_shim.txt"
 
 

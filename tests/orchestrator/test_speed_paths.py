@@ -163,3 +163,28 @@ def test_the_freshness_check_remembers_imports_by_text(tmp_path, monkeypatch):
     finally:
         build._known_imports.cache_clear()
         build._IMPORTS.clear()
+
+
+@pytest.mark.parametrize("name,holds", [("DeltaPlanner", True), ("DeltaController", True), ("DeltaPlant", True),
+                                        ("DeltaPlantNative", False)])
+def test_a_pythonfmu_fmus_per_step_calls_keep_the_gil_and_give_what_fmpy_gives(fmu_paths, name, holds):
+    """A pythonfmu FMU runs Python under the GIL in every call: the master's get, set and doStep keep it
+    held (ctypes' PyDLL way) instead of releasing it for the FMU to take back. Any other FMU's calls
+    release it, as fmpy's do. Either way a read gives what fmpy's getReal gives."""
+    import ctypes
+
+    from orchestrator.fmu import Fmu
+
+    with Fmu(fmu_paths[name], name) as fmu:
+        fmu.instantiate(0.0)
+        fmu.exit_initialization()
+        assert fmu.policy.hold_gil == holds
+        for call in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"):
+            assert bool(fmu._raw(call)._flags_ & ctypes._FUNCFLAG_PYTHONAPI) == holds
+        names = fmu.output_names()
+        inputs = fmu.input_names()
+        for k in range(3):
+            if inputs:
+                fmu.real_writer(inputs)([0.01 * (k + 1)] * len(inputs))
+            fmu.do_step(k * 5e-4, 5e-4)
+            assert fmu.real_reader(names)() == fmu._slave.getReal(fmu.refs(names))
