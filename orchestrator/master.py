@@ -272,12 +272,25 @@ def _initialise(scenario: Scenario, fmus: dict, members, initial, steps: dict) -
         m.read_all = _checked_reader(m, m.output_names)
 
 
-def _checked_reader(m: _Member, names):
+def _checked_reader(m: _Member, names, into=None):
     """(t) -> the outputs ``names`` of ``m`` at t (s), each Real checked to be finite (the sum of finite values
-    minus itself is 0, of a NaN or an infinity, or an overflowing sum, it is not: then checked value by value)."""
+    minus itself is 0, of a NaN or an infinity, or an overflowing sum, it is not: then checked value by value).
+    With ``into`` = (a, b), the op (row, t, k) -> None that reads them, so checked, into row[a:b] (one call
+    fewer per read: the master reads every FMU every step)."""
     read, fmu = m.fmu.reader(names), m.fmu
     kinds = [fmu.kind(n) for n in names]
     if all(is_float(k) for k in kinds):
+        if into is not None:
+            a, b = into
+
+            def read_floats_into(row, t, k):
+                values = read()
+                s = sum(values)
+                if s - s:
+                    _not_finite(fmu, names, values, t)
+                row[a:b] = values
+            return read_floats_into
+
         def read_floats(t):
             values = read()
             s = sum(values)
@@ -293,6 +306,12 @@ def _checked_reader(m: _Member, names):
             if not math.isfinite(values[i]):
                 _not_finite(fmu, names, values, t)
         return values
+    if into is not None:
+        a, b = into
+
+        def read_typed_into(row, t, k):
+            row[a:b] = read_typed(t)
+        return read_typed_into
     return read_typed
 
 
@@ -312,13 +331,11 @@ def _fill(members, row: list, t: float) -> None:
 
 def _read_op(m: _Member, names):
     """(row, t, k) -> None: read ``names`` of ``m`` into their places in the row."""
-    read = m.read_all if list(names) == m.output_names else _checked_reader(m, list(names))
     positions = [m.offset + m.output_names.index(n) for n in names]
     a, b = positions[0], positions[-1] + 1
     if positions == list(range(a, b)):
-        def read_slice(row, t, k):
-            row[a:b] = read(t)
-        return read_slice
+        return _checked_reader(m, list(names), into=(a, b))
+    read = m.read_all if list(names) == m.output_names else _checked_reader(m, list(names))
 
     def read_scattered(row, t, k):
         for p, v in zip(positions, read(t)):
@@ -349,6 +366,17 @@ def _write_op(m: _Member, names):
         fmu.time = t
         write([value(s, row, t) for s in sources])
     return write_transformed
+
+
+def _every_step(ops) -> list:
+    """[op(row, t, k)] of [(ratio, op)], to call at every step: an op of an FMU that steps at the master
+    step as it is, any other wrapped in the test of its steps (``k % ratio == 0``)."""
+    def at_its_steps(ratio, op):
+        def op_at_its_steps(row, t, k):
+            if k % ratio == 0:
+                op(row, t, k)
+        return op_at_its_steps
+    return [op if ratio == 1 else at_its_steps(ratio, op) for ratio, op in ops]
 
 
 def _compile(members, schedule, tolerance: float, iterations: int):
@@ -510,20 +538,21 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
         calculated.update(_calculated_parameters(fmus))
         recorder.start(names, n, steps, kinds)
         complete = False
+        calls, add = _every_step(ops), recorder.add
+        steppers = [(m.fmu.do_step, m.step, m.ratio) for m in members]   # ratio 1: no k % ratio test
         try:
             try:
                 for k in range(n + 1):
                     t = t0 + k * h
                     if pacer is not None:
                         pacer(k)
-                    for ratio, op in ops:
-                        if k % ratio == 0:
-                            op(row, t, k)
-                    recorder.add(k, t, row)
+                    for op in calls:
+                        op(row, t, k)
+                    add(k, t, row)
                     if k < n:
-                        for m in members:
-                            if k % m.ratio == 0:
-                                m.fmu.do_step(t, m.step)
+                        for do_step, step, ratio in steppers:
+                            if ratio == 1 or k % ratio == 0:
+                                do_step(t, step)
                     if progress is not None:
                         progress(k, n)
             except FmuTerminated as stop:       # the FMU ended the simulation: a last row where it stopped
