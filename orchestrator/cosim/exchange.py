@@ -50,12 +50,25 @@ def exchange_plan(members: list):
     return plan(infos, sources)
 
 
-def checked_reader(m: WiredFmu, names):
+def checked_reader(m: WiredFmu, names, into=None):
     """(t) -> the outputs ``names`` of ``m`` at t (s), each Real checked to be finite (the sum of finite values
-    minus itself is 0, of a NaN or an infinity, or an overflowing sum, it is not: then checked value by value)."""
+    minus itself is 0, of a NaN or an infinity, or an overflowing sum, it is not: then checked value by value).
+    With ``into`` = (a, b), the op (row, t, k) -> None that reads them, so checked, into row[a:b] (one call
+    fewer per read: the master reads every FMU every step)."""
     read, fmu = m.fmu.reader(names), m.fmu
     kinds = [fmu.kind(n) for n in names]
     if all(is_float(k) for k in kinds):
+        if into is not None:
+            a, b = into
+
+            def read_floats_into(row, t, k):
+                values = read()
+                s = sum(values)
+                if s - s:
+                    _not_finite(fmu, names, values, t)
+                row[a:b] = values
+            return read_floats_into
+
         def read_floats(t):
             values = read()
             s = sum(values)
@@ -71,6 +84,12 @@ def checked_reader(m: WiredFmu, names):
             if not math.isfinite(values[i]):
                 _not_finite(fmu, names, values, t)
         return values
+    if into is not None:
+        a, b = into
+
+        def read_typed_into(row, t, k):
+            row[a:b] = read_typed(t)
+        return read_typed_into
     return read_typed
 
 
@@ -90,13 +109,11 @@ def fill_row(members, row: list, t: float) -> None:
 
 def _read_op(m: WiredFmu, names):
     """(row, t, k) -> None: read ``names`` of ``m`` into their places in the row."""
-    read = m.read_all if list(names) == m.output_names else checked_reader(m, list(names))
     positions = [m.offset + m.output_names.index(n) for n in names]
     a, b = positions[0], positions[-1] + 1
     if positions == list(range(a, b)):
-        def read_slice(row, t, k):
-            row[a:b] = read(t)
-        return read_slice
+        return checked_reader(m, list(names), into=(a, b))
+    read = m.read_all if list(names) == m.output_names else checked_reader(m, list(names))
 
     def read_scattered(row, t, k):
         for p, v in zip(positions, read(t)):
@@ -127,6 +144,17 @@ def _write_op(m: WiredFmu, names):
         fmu.time = t
         write([value(s, row, t) for s in sources])
     return write_transformed
+
+
+def every_step(ops) -> list:
+    """[op(row, t, k)] of [(ratio, op)], to call at every step: an op of an FMU that steps at the master
+    step as it is, any other wrapped in the test of its steps (``k % ratio == 0``)."""
+    def at_its_steps(ratio, op):
+        def op_at_its_steps(row, t, k):
+            if k % ratio == 0:
+                op(row, t, k)
+        return op_at_its_steps
+    return [op if ratio == 1 else at_its_steps(ratio, op) for ratio, op in ops]
 
 
 def compile_ops(members, schedule, tolerance: float, iterations: int):

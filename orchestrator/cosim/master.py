@@ -55,7 +55,7 @@ from ..fmi.factory import open_fmu
 from ..system.contracts import ContractError
 from ..system.ports import resolve
 from ..system.scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario
-from .exchange import LoopError, compile_ops, exchange_plan, fill_row, jacobi_ops
+from .exchange import LoopError, compile_ops, every_step, exchange_plan, fill_row, jacobi_ops
 from .initialise import calculated_parameters, initialise
 from .recording import MemoryObserver, Recorder, Results
 from .wiring import fmu_steps, wire
@@ -171,20 +171,21 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
         calculated.update(calculated_parameters(fmus))
         recorder.start(names, n, steps, kinds)
         complete = False
+        calls, add = every_step(ops), recorder.add
+        steppers = [(m.fmu.do_step, m.step, m.ratio) for m in members]   # ratio 1: no k % ratio test
         try:
             try:
                 for k in range(n + 1):
                     t = t0 + k * h
                     if pacer is not None:
                         pacer(k)
-                    for ratio, op in ops:
-                        if k % ratio == 0:
-                            op(row, t, k)
-                    recorder.add(k, t, row)
+                    for op in calls:
+                        op(row, t, k)
+                    add(k, t, row)
                     if k < n:
-                        for m in members:
-                            if k % m.ratio == 0:
-                                m.fmu.do_step(t, m.step)
+                        for do_step, step, ratio in steppers:
+                            if ratio == 1 or k % ratio == 0:
+                                do_step(t, step)
                     if progress is not None:
                         progress(k, n)
             except FmuTerminated as stop:       # the FMU ended the simulation: a last row where it stopped

@@ -16,6 +16,7 @@ library may be unloaded) comes from a :class:`~orchestrator.fmi.policy.LoadPolic
 """
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 
 from fmpy.fmi1 import FMICallException
@@ -273,8 +274,14 @@ class FmuBase:
 
     def _raw(self, function: str):
         """fmpy's ctypes function itself (argument types set, no Python wrapper): for the calls the master
-        makes every step. Its status is checked by :meth:`_check`."""
-        return self._slave._functions[function]
+        makes every step. Its status is checked by :meth:`_check`. Under a policy that holds the GIL
+        (an FMU whose calls run Python under it, pythonfmu's), the same C function called the way
+        ctypes calls a PyDLL's: the GIL stays held, so the FMU's PyGILState_Ensure finds it held
+        instead of waiting to take it back."""
+        fn = self._slave._functions[function]
+        if self.policy.hold_gil:
+            fn = ctypes.PYFUNCTYPE(fn.restype, *fn.argtypes)(ctypes.cast(fn, ctypes.c_void_p).value)
+        return fn
 
     def _check(self, call: str, status: int):
         """Raise FmuError for a status worse than warning, as :meth:`_call` does for fmpy's wrappers."""
