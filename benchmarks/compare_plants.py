@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus import FMU_DIR
 from fmus.build import ensure_fmus
 from orchestrator.cosim.master import run
 from orchestrator.outputs.metrics import MetricsObserver
@@ -51,7 +52,7 @@ def one(paths, plant, mode, feedforward, stop):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--stop-time", type=float, default=10.0)
-    ap.add_argument("--fmu-dir", default="build/fmus")
+    ap.add_argument("--fmu-dir", default=FMU_DIR)
     ap.add_argument("--no-plots", action="store_true")
     args = ap.parse_args()
     paths = ensure_fmus(args.fmu_dir, ("DeltaPlanner", "DeltaController", "DeltaPlant", "DeltaMultibody"))

@@ -38,6 +38,7 @@ from pythonfmu import FmuBuilder  # before any FMU runs here: an FMU puts its ow
 from components.closed_loop import simulate
 from components.pid import PIDGains
 from components.planner import PlannerSettings
+from fmus import FMU_DIR
 from fmus.build import ensure_fmus
 from orchestrator.cosim.master import run
 from orchestrator.common.process import leave
@@ -270,7 +271,7 @@ def libcosim(paths):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3, help="runs per loop figure; the best is printed")
-    ap.add_argument("--fmu-dir", default="build/fmus")
+    ap.add_argument("--fmu-dir", default=FMU_DIR)
     args = ap.parse_args()
     paths = ensure_fmus(args.fmu_dir, ("DeltaPlanner", "DeltaController", "DeltaPlant", "DeltaPlantNative"))
     fmu_dir = str(Path(args.fmu_dir).resolve())

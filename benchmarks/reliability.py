@@ -30,6 +30,7 @@ from interrupt_trial import OUTCOMES, trial  # noqa: E402
 from components.kinematics import WorkspaceError  # noqa: E402
 from components.parameters import ParameterError  # noqa: E402
 from components.planner import PlannerSettings  # noqa: E402
+from fmus import FMU_DIR  # noqa: E402
 from fmus.build import ensure_fmus  # noqa: E402
 
 SEED, COUNT = 20261213, 1000
@@ -132,7 +133,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--trials", type=int, default=60, help="Ctrl-C trials")
     ap.add_argument("--exits", type=int, default=30, help="short runs whose exit status is counted")
-    ap.add_argument("--fmu-dir", default="build/fmus")
+    ap.add_argument("--fmu-dir", default=FMU_DIR)
     args = ap.parse_args()
     ensure_fmus(args.fmu_dir)
     fuzz(args.fmu_dir)

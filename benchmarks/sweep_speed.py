@@ -22,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from fmus import FMU_DIR
 from orchestrator.common.process import leave
 from orchestrator.tools.sweep import SweepSpec, prepare, run_sweep, run_task
 
@@ -67,7 +68,7 @@ def main():
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--stop-time", type=float, default=10.0, help="simulated s per run (default 10)")
     ap.add_argument("--repeat", type=int, default=1, help="passes of each kind, alternating (default 1)")
-    ap.add_argument("--fmu-dir", default="build/fmus")
+    ap.add_argument("--fmu-dir", default=FMU_DIR)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
         spec_file = Path(tmp) / "spec.toml"

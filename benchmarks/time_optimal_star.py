@@ -22,6 +22,7 @@ from components.joint_spline import JointPlan
 from components.limits import JointLimits, measure_peaks, scale_to_limits, time_scaled
 from components.parameters import RobotParameters
 from components.time_optimal import time_optimal_plan
+from fmus import FMU_DIR
 
 
 def main():
@@ -31,7 +32,7 @@ def main():
     ap.add_argument("--torque", type=float, default=1.2, help="N*m per joint")
     ap.add_argument("--payload", type=float, default=0.0, help="kg")
     ap.add_argument("--plot", help="PNG file for the velocity and acceleration profiles against their limits")
-    ap.add_argument("--fmu-dir", default="build/fmus")
+    ap.add_argument("--fmu-dir", default=FMU_DIR)
     args = ap.parse_args()
     params = RobotParameters(payload=args.payload)
     limits = JointLimits(args.velocity, args.acceleration, max_torque=args.torque)

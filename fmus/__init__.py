@@ -8,5 +8,9 @@ BUILT_IN = ("DeltaPlanner", "DeltaController", "DeltaPlant", "DeltaMultibody", "
             "DeltaPlantNative3")
 """Every FMU this project builds, by model name (a scenario may name them instead of a file)."""
 
+FMU_DIR = "build/fmus"
+"""Where our FMUs are built by default, relative to the current folder (the command line's ``--fmu-dir``,
+:func:`orchestrator.run`'s ``fmu_dir``)."""
+
 DEFAULT = ("DeltaPlanner", "DeltaController", "DeltaPlant")
 """What the paper's experiment needs (pythonfmu only: no compiler, no optional extra)."""

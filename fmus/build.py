@@ -43,12 +43,12 @@ from pathlib import Path
 
 import components
 
-from . import BUILT_IN, DEFAULT, pythonfmu_shim
+from . import BUILT_IN, DEFAULT, FMU_DIR, pythonfmu_shim
 from .native import build as native
 
 SOURCES = Path(__file__).resolve().parent / "sources"
 COMPONENTS = Path(components.__file__).resolve().parent
-DEFAULT_OUT = Path("build") / "fmus"
+DEFAULT_OUT = Path(FMU_DIR)
 
 _STATEFUL = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True, canHandleVariableCommunicationStepSize=True)
 #: what a vendor's multibody export typically declares: no FMU state, its own fixed step

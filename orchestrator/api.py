@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fmus import FMU_DIR
+
 from .common.errors import CosimError, ScenarioError
 from .system import scenario as scenarios
 from .system.load import load_scenario as load_scenario_file
@@ -78,7 +80,7 @@ def _is_a_name(scenario) -> bool:
         return True
 
 
-def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface=None, fmu_dir="build/fmus",
+def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface=None, fmu_dir=FMU_DIR,
         observers=(), progress=False, keep=True):
     """Co-simulate a scenario, as ``delta-cosim run`` does, and return what it recorded.
 

@@ -6,6 +6,8 @@ Light at import, as the command line needs: the scenario modules are imported by
 """
 from __future__ import annotations
 
+from fmus import FMU_DIR
+
 
 SCENARIO_FILES = ("scenario TOML file (default: the paper's star), an SSP archive (.ssp) or an OSP system "
                   "structure (OspSystemStructure.xml or its folder)")
@@ -19,7 +21,7 @@ def add_scenario(parser, help_: str = SCENARIO_FILES) -> None:
 
 def add_fmu_dir(parser) -> None:
     """``--fmu-dir``: where our FMUs are built."""
-    parser.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
+    parser.add_argument("--fmu-dir", default=FMU_DIR, help=f"where our FMUs are built (default {FMU_DIR})")
 
 
 def add_run_options(parser, name: str) -> None:

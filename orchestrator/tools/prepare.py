@@ -6,6 +6,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from fmus import FMU_DIR
+
 from ..common.errors import ScenarioError
 
 
@@ -67,7 +69,7 @@ def add_parser(subparsers) -> None:
     """The ``build`` command and its arguments, in ``subparsers`` (of :func:`orchestrator.cli.build_parser`)."""
     b = subparsers.add_parser("build", help="build every FMU of this project (one whose extra or compiler is "
                                             "missing is skipped, with a line saying why)")
-    b.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    b.add_argument("--out", default=FMU_DIR, help=f"output folder (default {FMU_DIR})")
     b.set_defaults(func=cmd_build)
 
 

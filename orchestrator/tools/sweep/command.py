@@ -7,6 +7,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from fmus import FMU_DIR
+
 
 def add_parser(subparsers) -> None:
     """The ``sweep`` command and its arguments, in ``subparsers`` (of :func:`orchestrator.cli.build_parser`)."""
@@ -18,7 +20,7 @@ def add_parser(subparsers) -> None:
     w.add_argument("--workers", type=int, help="local workers, one run each at a time (default: the cores)")
     w.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786); "
                                                           "its workers need delta-cosim installed")
-    w.add_argument("--fmu-dir", default="build/fmus", help="where our FMUs are built (default build/fmus)")
+    w.add_argument("--fmu-dir", default=FMU_DIR, help=f"where our FMUs are built (default {FMU_DIR})")
     w.set_defaults(func=cmd_sweep)
 
 
