@@ -1,7 +1,7 @@
 """The system C compiler and the FMI headers that fmpy ships: what the C parts of our FMUs are built with.
 
 Used by :mod:`fmus.pythonfmu_shim` (the bootstrap library of the pythonfmu FMUs) and
-:mod:`fmus.native.build` (the native plant). fmpy is found without importing it (this
+:mod:`fmus.native.compile_and_zip` (the native plant). fmpy is found without importing it (this
 layer does not import the FMI master's package).
 """
 from __future__ import annotations

@@ -37,7 +37,7 @@ THETA0 = [float(v) for v in inverse_kinematics(P, [0.03, -0.02, -0.47])]
 V3 = lambda name: [f"{name}[{i}]" for i in (1, 2, 3)]  # noqa: E731
 OUTPUTS = V3("theta") + V3("omega") + ["x", "y", "z"]
 VERSIONS = ["DeltaPlantNative", "DeltaPlantNative3"]
-#: SI base-unit exponents, written out independently of fmus/native/build.py
+#: SI base-unit exponents, written out independently of fmus/native/model_description.py
 SI = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s^2": {"rad": 1, "s": -2}, "m": {"m": 1},
       "m/s^2": {"m": 1, "s": -2}, "kg": {"kg": 1}, "kg*m^2": {"kg": 1, "m": 2}, "N*m": {"kg": 1, "m": 2, "s": -2},
       "s": {"s": 1}}
@@ -482,10 +482,11 @@ def test_split_longer_than_kept_is_refused_when_set(native, name):
 
 # --- the build ----------------------------------------------------------------------------------------------------
 
-def test_source_files_cover_every_c_file_and_exist():
+def test_source_files_cover_every_c_file_and_module_and_exist():
     listed = set(native_build.source_files())
     assert all(p.exists() for p in listed)
     assert set(native_build.NATIVE.glob("*.[ch]")) <= listed
+    assert set(native_build.NATIVE.glob("*.py")) - {native_build.NATIVE / "__init__.py"} <= listed
 
 
 def test_without_a_compiler_nothing_is_built(tmp_path, monkeypatch):
