@@ -123,7 +123,7 @@ def test_rows_given_as_lists_are_recorded_as_rows_given_any_other_way():
     import random
     import struct
 
-    from orchestrator.recording import MemoryObserver, Recorder
+    from orchestrator.cosim.recording import MemoryObserver, Recorder
 
     rng = random.Random(3)
     rows = [[rng.uniform(-1e3, 1e3) for _ in range(4)] + [rng.choice([-0.0, 0.0, float("inf"), -float("inf"), 7])]
