@@ -116,7 +116,11 @@ def report_crash(exc: BaseException, folder=None, command: str = "") -> int:
 def main(argv=None) -> int:
     """The command line: 0 ok; 2 bad input (one line naming the file, the key or member and the reason; an FMU's
     log may follow); 1 an FMU or the master failed (error.txt), or an unexpected error (crash.txt); 130 Ctrl-C."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except KeyboardInterrupt:       # building the parser imports as it goes (argparse's gettext): tenths of a second
+        print("delta-cosim: interrupted", file=sys.stderr)
+        return 130
     try:
         _check_flags(args)
         args.func(args)

@@ -17,6 +17,7 @@ library may be unloaded) comes from a :class:`~orchestrator.fmi.policy.LoadPolic
 from __future__ import annotations
 
 import ctypes
+import os
 from pathlib import Path
 
 from fmpy.fmi1 import FMICallException
@@ -106,6 +107,7 @@ class FmuBase:
         if self.policy.hard_exit:
             needs_hard_exit(f"{self.path.name} ({self.policy.name})")
         self._folder, self._owned = files.extraction_folder(self.path, self.policy)
+        cwd = os.getcwd()
         try:
             self._slave = self._library()
         except Exception as exc:
@@ -113,6 +115,11 @@ class FmuBase:
             if said.startswith("Failed to load shared library") and ". " in said:
                 said = said.split(". ", 1)[1]      # fmpy's prefix repeats the path that dlerror gives
             raise FmuFileError(self.path, f"its library failed to load: {said}") from None
+        finally:
+            # fmpy changes into the library's folder to load it and stays there when the load fails: back to
+            # where we were, or the process would go on in a folder that gets removed (ours, or a cache
+            # extraction) and every later load would fail in os.getcwd()
+            os.chdir(cwd)
 
     def instantiate(self, start_time: float = 0.0, stop_time=None):
         """Load the library, instantiate, set up the experiment and enter initialisation mode."""

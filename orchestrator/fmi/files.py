@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import io
+import os
 import re
 import stat
 import xml.etree.ElementTree as ET
@@ -172,7 +173,7 @@ def extraction_folder(path: Path, policy) -> tuple:
         return _extract(path), True
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    if key not in _SHARED:
+    if key not in _SHARED or not os.path.isdir(_SHARED[key]):     # or removed from the cache meanwhile
         from . import cache
 
         _SHARED[key] = cache.extraction(path, _extract) or _extract(path)

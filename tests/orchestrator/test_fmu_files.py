@@ -1,4 +1,5 @@
 """An FMU file that cannot be used stops the run before it starts: exit 2, one line naming the file and why."""
+import os
 import zipfile
 from pathlib import Path
 
@@ -53,10 +54,12 @@ def _refuses_to_instantiate(path, plant):
 def test_unusable_plant_exits_2_with_one_line(tmp_path, fmu_paths, fmu_dir, capsys, make, reason):
     plant = tmp_path / "junk.fmu"
     make(plant, fmu_paths["DeltaPlant"])
+    cwd = os.getcwd()
     code = main(["run", "--stop-time", "0.01", "--plant", str(plant), "--out", str(tmp_path / "o"),
                  "--fmu-dir", fmu_dir])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
+    assert os.getcwd() == cwd     # not left in the extraction of the library that did not load (later removed)
     assert len(err) == 1, err
     assert str(plant) in err[0] and reason in err[0], err[0]
     assert not (tmp_path / "o" / "results.csv").exists()

@@ -16,6 +16,22 @@ OUTCOMES = ("finished before the interrupt", "in Python's own start-up", "before
             "between FMU calls", "inside an FMU call", "after the run, while writing results")
 
 
+def _interpreter_start_up(status: int, err: str) -> bool:
+    """The interpreter's own answer to a Ctrl-C that came before our ``main`` ran, with nothing of ours said
+    (each line of ours starts "delta-cosim:"; the checkout's path may well hold "delta-cosim"): killed by
+    SIGINT, silently before Python's handler is installed or after the traceback of a KeyboardInterrupt in an
+    import (of the command line's module, or of the modules it needs), or exit status 1 after the traceback
+    of a KeyboardInterrupt in a step of the interpreter's own initialisation ("Fatal Python error:
+    init_sys_streams", "init_import_site", the environment's .pth files; "Could not import runpy module").
+    Under load the start-up takes tenths of a second, so the early trials land there too."""
+    said = err.rstrip().splitlines()
+    if any(line.startswith("delta-cosim:") for line in said):
+        return False
+    if not said:
+        return status == -signal.SIGINT
+    return said[-1] == "KeyboardInterrupt" and status in (-signal.SIGINT, 1)
+
+
 def _rows(path):
     lines = path.read_text().splitlines()
     return lines[0].split(","), [float(line.split(",", 1)[0]) for line in lines[1:]]
@@ -37,8 +53,8 @@ def trial(out_dir: Path, fmu_dir: str, delay: float, stop_time: float = 2.0, in_
     csv, error = out_dir / "results.csv", out_dir / "error.txt"
     if proc.returncode == 0:
         return OUTCOMES[0]
-    if proc.returncode == -signal.SIGINT and "delta-cosim" not in err and not out_dir.exists():
-        return OUTCOMES[1]     # the interpreter's default answer, before any of our code ran
+    if _interpreter_start_up(proc.returncode, err) and not out_dir.exists():
+        return OUTCOMES[1]
     assert proc.returncode == 130, f"exit status {proc.returncode} after a Ctrl-C at {delay:.3f} s:\n{err[-2000:]}"
     if not csv.exists():
         return OUTCOMES[2]
