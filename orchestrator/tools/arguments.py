@@ -55,20 +55,24 @@ def scenario_from_args(args, mode=None):
     from .prepare import with_choices
 
     if args.scenario and scenario_kind(args.scenario) == "fmu":
-        return lone_fmu(args)
+        return lone_fmu(args, mode)
     scenario = load_scenario(args.scenario, getattr(args, "stop_time", None))
     return with_choices(scenario, mode, getattr(args, "plant", None), getattr(args, "plant_interface", None))
 
 
-def lone_fmu(args):
+def lone_fmu(args, mode=None):
     """``run FILE.fmu``: the FMU alone on its DefaultExperiment (:mod:`orchestrator.system.one_fmu`); a plant,
-    its interface or a planner mode given with it is refused."""
+    its interface or a planner mode given with it is refused (``compare`` gives a mode: it needs our planner).
+    Commands without the lone FMU's own flags (``export-ssp``) take its defaults."""
     from ..common.errors import ScenarioError
     from ..system.one_fmu import fmu_scenario
 
+    if mode:
+        raise ScenarioError(f"{args.command} needs a scenario with our planner, not an FMU alone ({args.scenario})")
     for argument in ("plant", "plant_interface", "mode"):
         if getattr(args, argument, None):
             raise ScenarioError(f"{argument} applies to a scenario, not to an FMU run alone ({args.scenario})",
                                 argument=argument)
-    return fmu_scenario(args.scenario, args.interface or "", args.stop_time, args.step_size, args.tolerance,
-                        args.input)
+    given = {name: getattr(args, name, None) for name in ("interface", "stop_time", "step_size", "tolerance", "input")}
+    return fmu_scenario(args.scenario, given["interface"] or "", given["stop_time"], given["step_size"],
+                        given["tolerance"], given["input"])

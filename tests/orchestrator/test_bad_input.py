@@ -300,3 +300,18 @@ def test_an_unexpected_error_prints_one_line_and_leaves_its_traceback_in_crash_t
     text = crash.read_text()
     assert "Please report it" in text and "Traceback (most recent call last)" in text
     assert text.rstrip().endswith("KeyError: 'no such key'")
+
+
+def test_a_lone_fmu_exports_as_an_archive_and_is_refused_by_compare(tmp_path, fmu_paths, fmu_dir, capfd):
+    """``export-ssp FILE.fmu`` exports the FMU alone (on its DefaultExperiment, as ``run FILE.fmu`` runs it), and
+    ``compare FILE.fmu`` says it needs our planner; both crashed on flags those commands do not have."""
+    import zipfile
+
+    fmu = fmu_paths["DeltaController"]
+    archive = tmp_path / "lone.ssp"
+    assert main(["export-ssp", str(fmu), "--out", str(archive), "--fmu-dir", fmu_dir]) == 0
+    with zipfile.ZipFile(archive) as z:
+        assert z.read(f"resources/{fmu.name}") == fmu.read_bytes()
+    capfd.readouterr()
+    assert _refused(capfd, main(["compare", str(fmu), "--out", str(tmp_path / "c"), "--fmu-dir", fmu_dir])) == \
+        f"delta-cosim: error: compare needs a scenario with our planner, not an FMU alone ({fmu})"
