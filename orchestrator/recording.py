@@ -66,6 +66,9 @@ class Recorder:
         # list when some column is not a float (integers exact, strings, bytes: an object array is handed on)
         self._k0, self._t = k0, array("d")
         self._values = array("d") if not self._typed else []
+        # a row that is a list (the master's) goes in with array.fromlist: one resize and one C loop, where
+        # array.extend grows the array value by value (twice the instructions for a row of 27); all or nothing, too
+        self._take = self._values.fromlist if not self._typed else self._values.extend
 
     def check(self, names: list, where: str) -> None:
         """Before the run: each observer that has ``check(names, where)`` checks the signals it will read
@@ -94,7 +97,10 @@ class Recorder:
         without its row."""
         if not self._t:
             self._k0 = k
-        self._values.extend(row)
+        if type(row) is list:
+            self._take(row)
+        else:
+            self._values.extend(row)
         self._t.append(t)
         if len(self._t) >= self.chunk_rows:
             with self._guard():

@@ -115,3 +115,28 @@ def test_an_interrupt_inside_add_leaves_whole_rows_only():
     assert t.tolist() == [0.5 * k for k in range(6)]
     assert rows.tolist() == [[k, 10 * k, 100 * k] for k in range(6)]
     assert recorder.last_time == 2.5
+
+
+def test_rows_given_as_lists_are_recorded_as_rows_given_any_other_way():
+    """The master's rows (lists) go in through array.fromlist, any other sequence value by value: the same
+    floats either way (negative zero, infinities and whole numbers among them), in the same chunks."""
+    import random
+    import struct
+
+    from orchestrator.recording import MemoryObserver, Recorder
+
+    rng = random.Random(3)
+    rows = [[rng.uniform(-1e3, 1e3) for _ in range(4)] + [rng.choice([-0.0, 0.0, float("inf"), -float("inf"), 7])]
+            for _ in range(50)]
+    got = []
+    for make in (list, tuple, iter):
+        memory = MemoryObserver()
+        recorder = Recorder([memory], chunk=8)
+        recorder.start(list("abcde"), len(rows) - 1, {})
+        for k, row in enumerate(rows):
+            recorder.add(k, k * 0.25, make(row))
+        recorder.finish(True)
+        t, data = memory.arrays()
+        got.append((struct.pack(f"{t.size}d", *t.tolist()), struct.pack(f"{data.size}d", *data.ravel().tolist())))
+    assert got[0] == got[1] == got[2]
+    assert got[0][1] == struct.pack(f"{5 * len(rows)}d", *(float(v) for row in rows for v in row))
