@@ -64,7 +64,7 @@ class Recorder:
         self._k0, self._t = k0, array("d")
         self._values = array("d") if not self._typed else []
         # a row that is a list (the master's) goes in with array.fromlist: one resize and one C loop, where
-        # array.extend grows the array value by value (about 0.25 F a row of 27); all or nothing, too
+        # array.extend grows the array value by value (twice the instructions for a row of 27); all or nothing, too
         self._take = self._values.fromlist if not self._typed else self._values.extend
 
     def check(self, names: list, where: str) -> None:
