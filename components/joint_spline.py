@@ -11,16 +11,23 @@ samples). End conditions:
 * ``"rest"`` (default): 1st and 2nd derivative zero at both ends, so the robot
   starts and stops at rest;
 * ``"paper"``: eq. 32, 2nd and 3rd derivative zero at both ends.
+
+scipy is imported only to make a spline (:func:`quintic_spline`) and to evaluate it as a
+scipy ``BSpline`` (:attr:`JointPlan.spline`, :meth:`JointPlan.derivatives`): a
+:class:`JointPlan` holds the spline as its knots, coefficients and degree, and what a
+co-simulation evaluates (:meth:`JointPlan.evaluate`, :meth:`JointPlan.evaluate_many`,
+:meth:`JointPlan.parameter_derivatives`) uses only its cached Taylor coefficients, so a
+plan loaded from components.plan_cache runs without importing scipy (about 0.35 s).
 """
 from __future__ import annotations
 
 import bisect
 from itertools import repeat
 from dataclasses import dataclass
+from functools import cached_property
 from math import factorial
 
 import numpy as np
-from scipy.interpolate import BSpline, make_interp_spline
 
 from .cartesian import CartesianPlan, distance_to_polyline
 from .kinematics import WorkspaceError, forward_kinematics, inverse_kinematics
@@ -38,8 +45,11 @@ def ik_samples(params: RobotParameters, points) -> np.ndarray:
         raise WorkspaceError(f"interpolation {exc}", exc.point, exc.index) from None
 
 
-def quintic_spline(times, samples, ends: str = "rest") -> BSpline:
-    """Interpolating quintic spline through (times s, samples (M, 3)) with the given end conditions."""
+def quintic_spline(times, samples, ends: str = "rest"):
+    """Interpolating quintic spline through (times s, samples (M, 3)) with the given end conditions,
+    a ``scipy.interpolate.BSpline``."""
+    from scipy.interpolate import make_interp_spline
+
     if ends not in END_CONDITIONS:
         raise ParameterError(f"ends={ends!r} is not one of {sorted(END_CONDITIONS)}")
     times = np.asarray(times, dtype=float)
@@ -56,15 +66,41 @@ class JointPlan:
     """Quintic joint-space plan theta(t) (rad), evaluated at any time t (s).
 
     Holds still (zero rates) before the first and after the last sample. Build
-    with :meth:`from_cartesian` or :meth:`from_samples`.
+    with :meth:`from_cartesian` or :meth:`from_samples`. The spline is kept as its B-spline
+    knots, coefficients and degree; :attr:`spline` is the scipy ``BSpline`` made of them
+    when first asked for (the only use of scipy after planning, module notes).
     """
 
     times: np.ndarray     #: (M,) sample times, s
     samples: np.ndarray   #: (M, 3) joint samples, rad
     ends: str             #: end condition, "rest" or "paper"
-    spline: BSpline       #: the spline theta(t), rad
+    knots: np.ndarray     #: the spline's knot vector, s
+    coefficients: np.ndarray  #: (len(knots) - degree - 1, 3) B-spline coefficients, rad
+    degree: int           #: the spline's degree (5)
     _breaks: tuple        #: interval start times, s (plain floats, for bisect)
     _coef: np.ndarray     #: (intervals, 4, 6, 3): derivative order, power (ascending), joint
+
+    def __post_init__(self) -> None:
+        knots, coefficients = np.shape(self.knots), np.shape(self.coefficients)
+        if isinstance(self.degree, bool) or not isinstance(self.degree, int) or self.degree < 0:
+            raise ParameterError(f"degree={self.degree!r} must be an integer >= 0")
+        if len(knots) != 1 or len(coefficients) != 2 or coefficients[0] != knots[0] - self.degree - 1:
+            raise ParameterError(f"a degree {self.degree} spline with knots of shape {knots} needs "
+                                 f"coefficients of shape ({knots[0] - self.degree - 1 if knots else '?'}, 3), "
+                                 f"not {coefficients}")
+
+    @cached_property
+    def spline(self):
+        """The spline theta(t) (rad) as a ``scipy.interpolate.BSpline`` (imports scipy), made once."""
+        from scipy.interpolate import BSpline
+
+        return BSpline.construct_fast(self.knots, self.coefficients, self.degree)
+
+    def __getstate__(self) -> dict:
+        """The fields only: a pickled plan (components.plan_cache) holds no scipy object."""
+        state = dict(self.__dict__)
+        state.pop("spline", None)
+        return state
 
     @classmethod
     def from_samples(cls, times, samples, ends: str = "rest") -> "JointPlan":
@@ -79,7 +115,7 @@ class JointPlan:
         coef[:, 0] = asc
         for order in range(1, 4):
             coef[:, order, :5] = coef[:, order - 1, 1:] * np.arange(1, 6)[None, :, None]
-        return cls(np.asarray(times, float), np.asarray(samples, float), ends, spline,
+        return cls(np.asarray(times, float), np.asarray(samples, float), ends, spline.t, spline.c, int(spline.k),
                    tuple(float(v) for v in starts), coef)
 
     @classmethod

@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .cartesian import CartesianPlan, distance_to_polyline
 from .joint_spline import JointPlan
@@ -48,7 +47,10 @@ def max_path_deviation(params: RobotParameters, plan: JointPlan, waypoints, samp
     """Largest distance (m) of the platform path FK(theta(t)) from the polyline, and its time (s).
 
     Sampled ``samples_per_interval`` times per spline interval, then refined (module notes).
+    scipy (optimize, and interpolate for the spline) is imported here, not with the module.
     """
+    from scipy.optimize import minimize_scalar
+
     waypoints = np.asarray(waypoints, float)
     t = np.linspace(plan.t_start, plan.t_end, samples_per_interval * (len(plan.times) - 1) + 1)
     d = _distance(params, plan, waypoints, t)
