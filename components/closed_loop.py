@@ -58,6 +58,11 @@ class Reference:
         theta0 = inverse_kinematics(params, cartesian_plan.waypoints[0])
         self._hold = holding_torque(params, theta0).tolist()
 
+    def __reduce__(self):
+        """Pickled as what it is made from (its ScalarModel holds compiled functions, not data); loading
+        makes it again from them, to the same floats (components.plan_cache keeps plans so)."""
+        return type(self), (self.params, self.cartesian, self.joint, self.mode, self.feedforward)
+
     def __call__(self, t: float) -> ReferenceSample:
         """The references at t (s), as arrays of shape (3,)."""
         return ReferenceSample(*(np.array(values, dtype=float) for values in self.lists(t)))

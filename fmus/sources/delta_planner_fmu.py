@@ -1,6 +1,7 @@
 """DeltaPlanner.fmu: joint references of the paper's planner (eqs. 23-33) as FMI outputs.
 
-No inputs. Plans once when initialisation ends, then every output is a pure
+No inputs. Plans once when initialisation ends (or loads the same plan from the plan cache,
+components.plan_cache, when an earlier run made it), then every output is a pure
 function of time: after doStep(t, h) the outputs are the references at t + h.
 
 The plan is fixed from then on, so the references of the steps of the size of the first
@@ -13,6 +14,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial
 
 from components.closed_loop import ReferenceGrid
+from components.plan_cache import cached_plan
 from components.planner import LIMIT_FIELDS, PlannerSettings
 from delta_fmi_support import (BlockReals, fail, finish_model_description, register_output, register_parameter,
                                register_robot_parameters, register_vector, robot_parameters, tidy_sys_path)
@@ -130,10 +132,12 @@ class DeltaPlanner(BlockReals, Fmi2Slave):
 
     def _make_plan(self):
         """(reference, report) for the parameters as they are now; the plan of an earlier read in
-        initialisation mode is reused while they have not changed (planning can take seconds)."""
+        initialisation mode is reused while they have not changed (planning can take seconds), and a
+        plan made by an earlier run is loaded from the plan cache (components.plan_cache: the same
+        floats, without planning and so without importing scipy)."""
         key = (self._settings(), self._time)
         if self._previewed is None or self._previewed[0] != key:
-            self._previewed = (key, *key[0].plan_with_report(self._time))
+            self._previewed = (key, *cached_plan(key[0], self._time))
         return self._previewed[1:]
 
     def _preview(self):
