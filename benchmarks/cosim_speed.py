@@ -15,7 +15,9 @@ seconds. Prints, on this machine:
   shapes (names, causalities, dependencies; get returns a stored list), what the FMI calls and
   the master cost without any model;
 - the whole ``delta-cosim run`` in a fresh process, and that minus its loop (start-up and
-  outputs), with where that goes (benchmarks/startup_probe.py, best of ``--repeat`` per phase);
+  outputs); the same with the plan cache emptied before each run (components.plan_cache: the
+  planner FMU plans and imports scipy, as a first run does); then where the start-up goes
+  (benchmarks/startup_probe.py, best of ``--repeat`` per phase, warm plan cache);
 - the in-process loop on components/ (no FMI);
 - libcosim stepping the same three FMUs (a Jacobi master; its own process), for the same star,
   and how many times our default loop that is.
@@ -26,6 +28,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -219,17 +222,26 @@ def in_process(repeat):
     return best
 
 
-def whole_cli(fmu_dir, repeat):
-    """Best wall time (s) of ``delta-cosim run`` (python -m orchestrator.cli run) in a fresh process."""
+def whole_cli(fmu_dir, repeat, cold=False):
+    """Best wall time (s) of ``delta-cosim run`` (python -m orchestrator.cli run) in a fresh process.
+
+    ``cold``: with an empty plan cache (components.plan_cache) every time, so that the planner FMU plans,
+    importing scipy, as a first run does; the rest of the cache (the FMU extractions) is warm: a private
+    cache folder, warmed by one untimed run, whose plans/ is removed before each timed one."""
     best = float("inf")
-    for _ in range(repeat):
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(Path(tmp) / "o"),
-                                  "--fmu-dir", fmu_dir], capture_output=True, text=True)
-            best = min(best, time.perf_counter() - t0)
-        if out.returncode != 0:
-            raise SystemExit(f"delta-cosim run failed:\n{out.stderr[-2000:]}")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "DELTA_COSIM_CACHE": cache} if cold else None
+        for i in range(repeat + int(cold)):
+            if cold:
+                shutil.rmtree(Path(cache) / "plans", ignore_errors=True)
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(Path(tmp) / "o"),
+                                      "--fmu-dir", fmu_dir], capture_output=True, text=True, env=env)
+                if not (cold and i == 0):
+                    best = min(best, time.perf_counter() - t0)
+            if out.returncode != 0:
+                raise SystemExit(f"delta-cosim run failed:\n{out.stderr[-2000:]}")
     return best
 
 
@@ -309,6 +321,9 @@ def main():
     rest = whole - recorded["DeltaPlant"]
     print(f"{'whole delta-cosim run (fresh process)':<36} {whole:5.2f} s = {whole / f:,.0f} F; minus its loop "
           f"(the recording figure above): start-up and outputs {rest:.2f} s = {rest / f:,.0f} F (goal <= 60,000 F)")
+    cold = whole_cli(fmu_dir, args.repeat, cold=True)
+    print(f"{'  the same, plan cache emptied':<36} {cold:5.2f} s = {cold / f:,.0f} F: the planner FMU plans and "
+          f"imports scipy, as a first run does ({cold - whole:+.2f} s)")
     phases = startup_phases(fmu_dir, args.repeat)
     parts = [("interpreter", "interpreter start"), ("imports", "imports (command line, build check, master with "
                                                                 "numpy and fmpy)"),
