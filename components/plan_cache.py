@@ -41,7 +41,6 @@ import math
 import os
 import pickle
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -167,6 +166,8 @@ def store_entry(path, planned) -> bool:
     """Keep ``planned`` (Reference, PlanReport) at ``path``: written to a temporary file beside it and
     renamed into place, then the folder pruned. False when it was not kept (an unwritable folder, or a
     plan this module's unpickler would not load back)."""
+    import tempfile         # only a miss writes: not imported with this module (a few ms)
+
     path = Path(path)
     try:
         payload = pickle.dumps(tuple(planned), protocol=pickle.HIGHEST_PROTOCOL)
