@@ -290,6 +290,22 @@ class FmuBase:
             fn = ctypes.PYFUNCTYPE(fn.restype, *fn.argtypes)(ctypes.cast(fn, ctypes.c_void_p).value)
         return fn
 
+    def _preset(self, function: str, args: tuple) -> tuple:
+        """(fmpy's ctypes ``function`` called without argument conversion, ``args`` converted once): for a
+        call the master repeats every step with the same arguments (component, value references, count,
+        buffer). Each argument goes through its declared type's ``from_param`` here, as ctypes would on every
+        call, and an array comes out of it as a reference to its first element (ctypes.byref, what a pointer
+        parameter gets): what the C function receives is what :meth:`_raw`'s call would pass, with none of
+        the per-call conversion (about a tenth of an FMI call through a pythonfmu FMU). Called the way
+        :meth:`_raw` says (the GIL held under such a policy)."""
+        fn = self._slave._functions[function]
+        converted = []
+        for kind, value in zip(fn.argtypes, args):
+            param = kind.from_param(value)
+            converted.append(ctypes.byref(param) if isinstance(param, ctypes.Array) else param)
+        prototype = ctypes.PYFUNCTYPE if self.policy.hold_gil else ctypes.CFUNCTYPE
+        return prototype(fn.restype)(ctypes.cast(fn, ctypes.c_void_p).value), tuple(converted)
+
     def _check(self, call: str, status: int):
         """Raise FmuError for a status worse than warning, as :meth:`_call` does for fmpy's wrappers."""
         if status > 1:

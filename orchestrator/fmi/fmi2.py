@@ -68,10 +68,11 @@ class Fmi2(FmuBase):
         self._call(f"fmi2{name[0].upper()}{name[1:]}", getattr(self._slave, name), refs, values)
 
     def _real_call(self, function: str, names) -> tuple:
-        """(raw ctypes ``function``, its arguments, the value buffer) for the Reals ``names``, built once."""
+        """(ctypes ``function`` called without argument conversion, its arguments converted once
+        (:meth:`_preset`), the value buffer) for the Reals ``names``, built once."""
         refs = self.refs(names)
         n, buf = len(refs), (fmi2Real * len(refs))()
-        return self._raw(function), (self._slave.component, (fmi2ValueReference * n)(*refs), n, buf), buf
+        return (*self._preset(function, (self._slave.component, (fmi2ValueReference * n)(*refs), n, buf)), buf)
 
     def get_reals(self, refs) -> list:
         return self._call("fmi2GetReal", self._slave.getReal, refs)

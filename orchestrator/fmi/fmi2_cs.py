@@ -6,7 +6,7 @@ worse than a warning raises :class:`~orchestrator.fmi.base.FmuError`.
 """
 from __future__ import annotations
 
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import FMU2Slave, fmi2Real
 
 from ..common.errors import FmuTerminated
 from .base import DISCARD
@@ -25,14 +25,20 @@ class Fmi2CoSimulation(Fmi2):
                          modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
 
     def _bind_step(self):
-        self._do_step = self._raw("fmi2DoStep")
+        """fmi2DoStep without argument conversion, its constant arguments (the component, fmi2True for
+        noSetFMUStatePriorToCurrentPoint) converted once (:meth:`_preset`); the two times are converted by
+        their own type on each call, as ctypes would."""
+        self._do_step, (self._component, _, _, self._no_prior) = self._preset("fmi2DoStep",
+                                                                              (self._slave.component, 0.0, 0.0, 1))
+        self._real = fmi2Real.from_param
 
     def do_step(self, t: float, h: float):
         """fmi2DoStep over [t, t + h] (s). A step the FMU discards because it asks to end the simulation
         raises :class:`FmuTerminated` at fmi2LastSuccessfulTime (:meth:`_asks_to_terminate`); any other
         status worse than a warning raises FmuError."""
         self.time, logged = t, len(self.log)
-        status = self._do_step(self._slave.component, t, h, 1)     # noSetFMUStatePriorToCurrentPoint
+        real = self._real
+        status = self._do_step(self._component, real(t), real(h), self._no_prior)
         if status > 1:
             if status == DISCARD and self._asks_to_terminate(logged):
                 raise FmuTerminated(self.name, self._last_successful_time(t))

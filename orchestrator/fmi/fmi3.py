@@ -92,10 +92,11 @@ class Fmi3(FmuBase):
         self._call(f"fmi3Set{suffix}", getattr(self._slave, "set" + suffix), refs, values)
 
     def _real_call(self, function: str, names) -> tuple:
-        """(raw ctypes ``function``, its arguments, the value buffer) for the Float64s ``names``, built once."""
+        """(ctypes ``function`` called without argument conversion, its arguments converted once
+        (:meth:`_preset`), the value buffer) for the Float64s ``names``, built once."""
         refs = self.refs(names)
         n, buf = len(refs), (fmi3Float64 * len(refs))()
-        return self._raw(function), (self._slave.component, (fmi3ValueReference * n)(*refs), n, buf, n), buf
+        return (*self._preset(function, (self._slave.component, (fmi3ValueReference * n)(*refs), n, buf, n)), buf)
 
     def get_reals(self, refs) -> list:
         return self._call("fmi3GetFloat64", self._slave.getFloat64, refs)

@@ -171,21 +171,36 @@ def test_the_freshness_check_remembers_imports_by_text(tmp_path, monkeypatch):
 def test_a_pythonfmu_fmus_per_step_calls_keep_the_gil_and_give_what_fmpy_gives(fmu_paths, name, holds):
     """A pythonfmu FMU runs Python under the GIL in every call: the master's get, set and doStep keep it
     held (ctypes' PyDLL way) instead of releasing it for the FMU to take back. Any other FMU's calls
-    release it, as fmpy's do. Either way a read gives what fmpy's getReal gives."""
+    release it, as fmpy's do. Either way a read gives what fmpy's getReal gives, and an instance stepped
+    by the master's calls (their arguments converted once) goes exactly as one stepped by fmpy's own
+    setReal, doStep and getReal."""
     import ctypes
 
     from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
-    with Fmu(fmu_paths[name], name) as fmu:
-        fmu.instantiate(0.0)
-        fmu.exit_initialization()
+    with Fmu(fmu_paths[name], name) as fmu, Fmu(fmu_paths[name], name + "_fmpy") as plain:
+        for f in (fmu, plain):
+            f.instantiate(0.0)
+            f.exit_initialization()
         assert fmu.policy.hold_gil == holds
         for call in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"):
             assert bool(fmu._raw(call)._flags_ & ctypes._FUNCFLAG_PYTHONAPI) == holds
+            assert bool(fmu._preset(call, (fmu._slave.component,))[0]._flags_ & ctypes._FUNCFLAG_PYTHONAPI) == holds
+        assert bool(fmu._do_step._flags_ & ctypes._FUNCFLAG_PYTHONAPI) == holds
         names = fmu.output_names()
         inputs = fmu.input_names()
-        for k in range(3):
+        read, write = fmu.real_reader(names), fmu.real_writer(inputs) if inputs else None
+        holding = [0.0, 0.0, 2.0] * (len(inputs) // 3) if name != "DeltaController" else [0.17, 0.17, 0.17] * 3
+        for k in range(40):
+            t = k * 5e-4
             if inputs:
-                fmu.real_writer(inputs)([0.01 * (k + 1)] * len(inputs))
-            fmu.do_step(k * 5e-4, 5e-4)
-            assert fmu.real_reader(names)() == fmu._slave.getReal(fmu.refs(names))
+                values = [v + 0.01 * ((k * 7 + i) % 5 - 2) for i, v in enumerate(holding)]
+                write(values)
+                plain._slave.setReal(plain.refs(inputs), values)
+                assert plain._slave.getReal(plain.refs(inputs)) == fmu._slave.getReal(fmu.refs(inputs)) == values
+                assert read() == plain._slave.getReal(plain.refs(names))      # the controller's feedthrough
+            fmu.do_step(t, 5e-4)
+            plain._slave.doStep(t, 5e-4)
+            got = read()
+            assert got == fmu._slave.getReal(fmu.refs(names)) == plain._slave.getReal(plain.refs(names))
+            assert all(type(v) is float for v in got)
