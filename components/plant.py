@@ -51,6 +51,11 @@ class ScalarModel:
         self._g = params.g
         self._k = params.arm_mass_moment * params.g
         self._pose, self._accel, self._rk4 = _compile(self)
+        #: the compiled functions themselves, for a caller whose values are floats already (the plant FMU,
+        #: every step): ``rk4_floats(t0, t1, t2, w0, w1, w2, tau0, tau1, tau2, dt, substeps, pose)`` -> the new
+        #: (t0, t1, t2, w0, w1, w2), what :meth:`rk4_step` calls; ``pose_floats(t0, t1, t2)``, what :meth:`pose`
+        #: calls (whose ValueError names the angles; this one's does not)
+        self.rk4_floats, self.pose_floats = self._rk4, self._pose
 
     def _centres(self, th):
         d, la = self._d, self._la

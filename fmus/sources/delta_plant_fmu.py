@@ -44,7 +44,7 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         #: every output's value reference, in order: theta, omega, x, y, z (the row _set_state makes)
         self._outputs = [vr for vr, v in self.vars.items() if v.causality == Fmi2Causality.output]
         assert [self.vars[vr].name for vr in self._outputs] == _OUTPUT_ORDER
-        self._model = None
+        self._model = self._rk4 = self._pose_of = None
         self._pose = None       # ScalarModel.pose of theta, once initialised
         self._row = None        # the outputs in that order, once initialised
         self._time = 0.0
@@ -74,6 +74,7 @@ class DeltaPlant(BlockReals, Fmi2Slave):
             if not (isinstance(self.substeps, int) and self.substeps >= 1):
                 raise ValueError(f"substeps={self.substeps!r} must be an integer >= 1")
             self._model = ScalarModel(robot_parameters(self))
+            self._rk4, self._pose_of = self._model.rk4_floats, self._model.pose_floats
             init = [(f"theta0[{i + 1}]", v) for i, v in enumerate(self.theta0)]
             init += [(f"omega0[{i + 1}]", v) for i, v in enumerate(self.omega0)]
             bad = [f"{n} = {v!r}" for n, v in init if not math.isfinite(v)]
@@ -92,17 +93,29 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         self._pose, self._row = pose, [*theta, *omega, *position]
 
     def do_step(self, current_time, step_size):
-        tau = self.tau
-        total = tau[0] + tau[1] + tau[2]
+        """One step of the state (floats: as set, as computed) through the model's float functions
+        (ScalarModel.rk4_floats, pose_floats): what rk4_step and _set_state do, without their conversions."""
+        tau0, tau1, tau2 = tau = self.tau
+        total = tau0 + tau1 + tau2
         if total - total != 0.0 and not check_finite(self, ("tau[1]", "tau[2]", "tau[3]"), tau, current_time):
             return False        # (a finite sum means every input is finite; check_finite names the one that is not)
+        theta, omega, substeps = self.theta, self.omega, self.substeps
         try:
-            theta, omega = self._model.rk4_step(self.theta, self.omega, self.tau, step_size, self.substeps,
-                                                self._pose)
-            total = sum(theta) + sum(omega)
-            if total - total != 0.0 and not all(map(math.isfinite, theta + omega)):
-                raise ValueError(f"the state is not finite: theta = {theta} rad, omega = {omega} rad/s")
-            self._set_state(theta, omega)
+            t0, t1, t2, w0, w1, w2 = self._rk4(theta[0], theta[1], theta[2], omega[0], omega[1], omega[2],
+                                               tau0, tau1, tau2, step_size / substeps, substeps, self._pose)
+            total = t0 + t1 + t2 + w0 + w1 + w2
+            if total - total != 0.0 and not all(map(math.isfinite, (t0, t1, t2, w0, w1, w2))):
+                raise ValueError(f"the state is not finite: theta = {[t0, t1, t2]} rad, omega = {[w0, w1, w2]} rad/s")
+            try:
+                pose = self._pose_of(t0, t1, t2)
+            except ValueError:
+                pose = self._model.pose((t0, t1, t2))       # raises, naming the angles
+            self._pose = pose
+            x, y, z = pose[15:]             # the platform position
+            self.x, self.y, self.z = x, y, z
+            theta[0], theta[1], theta[2] = t0, t1, t2
+            omega[0], omega[1], omega[2] = w0, w1, w2
+            self._row = [t0, t1, t2, w0, w1, w2, x, y, z]
         except (ValueError, ZeroDivisionError, OverflowError) as exc:
             self.log(f"DeltaPlant '{self.instance_name}': integration failed on [{current_time:.6g}, "
                      f"{current_time + step_size:.6g}] s: {exc} (the robot left its workspace)", Fmi2Status.error)
