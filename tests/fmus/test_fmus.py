@@ -13,7 +13,7 @@ from components.dynamics import holding_torque, total_energy
 from components.joint_spline import JointPlan
 from components.kinematics import inverse_kinematics
 from components.parameters import RobotParameters
-from components.plant import state_derivative
+from components.plant import ScalarModel, state_derivative
 from orchestrator.fmi.base import FmuError
 from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
@@ -178,6 +178,25 @@ def test_plant_falls_as_components_predict_and_conserves_energy(fmu_paths):
     e = [total_energy(P, row[:3], row[3:6]) for row in out]
     # RK4 at 0.5 ms drifts ~2e-7 relative through this violent fall; a wrong model drifts by far more
     assert np.max(np.abs(np.array(e) - e[0])) / abs(e[0]) < 1e-6
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_plant_steps_exactly_as_the_model_methods_do(fmu_paths, substeps):
+    """The FMU's step (the model's float functions, no conversions) gives bit for bit what ScalarModel.rk4_step
+    and ScalarModel.position give, step after step, under a torque that changes every step."""
+    model = ScalarModel(P)
+    tau0 = holding_torque(P, THETA0)
+    theta, omega = [float(v) for v in THETA0], [0.0, 0.0, 0.0]
+    names = V3("theta") + V3("omega") + ["x", "y", "z"]
+    with _plant(fmu_paths["DeltaPlant"], THETA0, substeps=substeps) as fmu:
+        read = fmu.real_reader(names)
+        for k in range(300):
+            tau = [float(v) + 0.4 * np.sin(0.05 * k + j) for j, v in enumerate(tau0)]
+            fmu.set_reals(fmu.refs(V3("tau")), tau)
+            fmu.do_step(k * H, H)
+            theta, omega = model.rk4_step(theta, omega, tau, H, substeps)
+            assert read() == fmu.get_reals(fmu.refs(names)) == [*theta, *omega, *model.position(theta)]
+    assert max(abs(a - b) for a, b in zip(theta, THETA0)) > 1e-3      # it moved
 
 
 @pytest.mark.parametrize("name", ["DeltaPlanner", "DeltaController", "DeltaPlant"])
