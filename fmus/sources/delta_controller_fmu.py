@@ -55,6 +55,11 @@ class DeltaController(BlockReals, Fmi2Slave):
                                  ("tau_ff", "feedforward torque of joint", "N*m")):
             register_vector(self, name, Fmi2Causality.input, what, unit, on_set=self._invalidate)
         register_vector(self, "tau", Fmi2Causality.output, "commanded torque of joint", "N*m", read=self._output)
+        #: the value references of every input in order (theta_ref, theta, tau_ff) and of the output tau: the
+        #: master's write and read every step, answered here without BlockReals' look-ups
+        self._inputs = [vr for vr, v in self.vars.items() if v.causality == Fmi2Causality.input]
+        self._outputs = [vr for vr, v in self.vars.items() if v.causality == Fmi2Causality.output]
+        assert [self.vars[vr].name for vr in self._inputs] == _INPUT_NAMES
         self._gains = None
         self._sampler = None    # pid_sampler of the gains, once initialised
         self._h = None          # their sample time, s
@@ -62,6 +67,29 @@ class DeltaController(BlockReals, Fmi2Slave):
         self._next = None       # (tau, state) of the current inputs at the current sample, once computed
         self._fresh = False     # an input was set since the last doStep
         self._time = 0.0
+
+    def set_real(self, vrs, values):
+        """A write of every input in order (the master's, every step) goes straight into the three input lists,
+        as BlockReals would put it (and invalidates the sample once); any other, BlockReals' way."""
+        if vrs == self._inputs:
+            self.theta_ref[:], self.theta[:], self.tau_ff[:] = values[0:3], values[3:6], values[6:9]
+            self._next, self._fresh = None, True
+            return None
+        return super().set_real(vrs, values)
+
+    def get_real(self, vrs):
+        """Once initialised, a read of tau (the master's, every step) is _output's torque as a list, as
+        BlockReals would read it; any other read, BlockReals' way."""
+        if vrs == self._outputs and self._gains is not None:
+            if not self._fresh:          # the torque of the last sample, held
+                return self.tau[:]
+            sample = self._next
+            if sample is None:
+                r, y, f = self.theta_ref, self.theta, self.tau_ff
+                sample = self._next = self._sampler(self._state, r[0] - y[0], r[1] - y[1], r[2] - y[2],
+                                                    f[0], f[1], f[2])
+            return list(sample[0])
+        return super().get_real(vrs)
 
     def _invalidate(self):
         self._next = None       # tau is recomputed from the new inputs when next read
@@ -120,7 +148,7 @@ class DeltaController(BlockReals, Fmi2Slave):
         total = r[0] + r[1] + r[2] + y[0] + y[1] + y[2] + f[0] + f[1] + f[2]
         if total - total != 0.0 and not check_finite(self, _INPUT_NAMES, r + y + f, current_time):
             return False        # (a finite sum means every input is finite; check_finite names the one that is not)
-        tau, self._state = self._sample()
+        tau, self._state = self._next or self._sample()
         self.tau[:] = tau
         self._next, self._fresh = None, False
         self._time = current_time + step_size

@@ -107,6 +107,29 @@ def test_controller_equals_hand_computed_pid(fmu_paths):
             fmu.do_step(k * H, H)
 
 
+def test_controller_whole_writes_and_reads_equal_piecewise_ones(fmu_paths):
+    """The master's write of every input in order and its read of tau (the controller's own fast path) give
+    bit for bit what writes of one vector at a time, in another order, and reads of one element at a time
+    give (BlockReals' way), fresh or held, whatever is read between."""
+    rng = np.random.default_rng(4)
+    with _controller(fmu_paths["DeltaController"]) as fast, Fmu(fmu_paths["DeltaController"], "pid2") as plain:
+        plain.instantiate(0.0)
+        plain.exit_initialization()
+        inputs = fast.refs(V3("theta_ref") + V3("theta") + V3("tau_ff"))
+        for k in range(60):
+            values = [float(v) for v in rng.normal(0, 0.1, 9)]
+            if k % 7 != 3:                                    # some steps set nothing: tau is held
+                fast.set_reals(inputs, values)
+                for name, part in (("tau_ff", values[6:]), ("theta", values[3:6]), ("theta_ref", values[:3])):
+                    plain.set_reals(plain.refs(V3(name)), part)
+            want = [plain.get_reals(plain.refs([f"tau[{j}]"]))[0] for j in (1, 2, 3)]
+            assert fast.get_reals(fast.refs(V3("tau"))) == want
+            assert fast.get_reals(fast.refs(V3("tau"))) == want      # twice: the same sample
+            fast.do_step(k * H, H)
+            plain.do_step(k * H, H)
+            assert fast.get_reals(fast.refs(V3("tau"))) == plain.get_reals(plain.refs(V3("tau")[::-1]))[::-1]
+
+
 def test_controller_output_is_calculated_in_initialisation_mode(fmu_paths):
     """tau is initial = calculated: read in initialisation mode it is the first sample's PID of the inputs
     and parameters set so far (I_0 = e h, D_0 = 0), the same value after leaving it, held after the step."""
