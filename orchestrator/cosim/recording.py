@@ -18,6 +18,7 @@ whose signals it cannot find.
 from __future__ import annotations
 
 import contextlib
+import struct
 from array import array
 from dataclasses import dataclass, field
 
@@ -52,20 +53,25 @@ class Recorder:
         self._guard = guard
         self.chunk_rows = int(chunk)
         self._typed = False
+        self._width = 0
         self._new_chunk(0)
         self.rows_seen = 0
         self.last_time = None
         self.finished = False
-        self._width = 0
 
     def _new_chunk(self, k0: int) -> None:
         # flat float64 buffers, a new pair each chunk (observers may keep the arrays made of them); a plain
         # list when some column is not a float (integers exact, strings, bytes: an object array is handed on)
         self._k0, self._t = k0, array("d")
-        self._values = array("d") if not self._typed else []
-        # a row that is a list (the master's) goes in with array.fromlist: one resize and one C loop, where
-        # array.extend grows the array value by value (twice the instructions for a row of 27); all or nothing, too
-        self._take = self._values.fromlist if not self._typed else self._values.extend
+        if self._typed:
+            self._values, self._pack = [], None
+        else:
+            # a row goes in with one struct pack_into at its own place (row i at i * width doubles): one C
+            # call, each value converted by PyFloat_AsDouble, where array.fromlist parses each value as an
+            # argument (three times the instructions for a row of 27); a row whose time is not in is
+            # overwritten by the next
+            self._values = bytearray(8 * self._width * self.chunk_rows)
+            self._pack = struct.Struct(f"{self._width}d").pack_into
 
     def check(self, names: list, where: str) -> None:
         """Before the run: each observer that has ``check(names, where)`` checks the signals it will read
@@ -92,14 +98,16 @@ class Recorder:
         A row counts once its time is in: the values go first, so a Ctrl-C between the two
         appends leaves a row without its time, which :meth:`flush` drops, never a time
         without its row."""
-        if not self._t:
+        times = self._t
+        n = len(times)
+        if not n:
             self._k0 = k
-        if type(row) is list:
-            self._take(row)
+        if self._pack is not None:
+            self._pack(self._values, 8 * self._width * n, *row)
         else:
             self._values.extend(row)
-        self._t.append(t)
-        if len(self._t) >= self.chunk_rows:
+        times.append(t)
+        if n + 1 >= self.chunk_rows:
             with self._guard():
                 self.flush()
 

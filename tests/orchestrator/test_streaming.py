@@ -118,8 +118,9 @@ def test_an_interrupt_inside_add_leaves_whole_rows_only():
 
 
 def test_rows_given_as_lists_are_recorded_as_rows_given_any_other_way():
-    """The master's rows (lists) go in through array.fromlist, any other sequence value by value: the same
-    floats either way (negative zero, infinities and whole numbers among them), in the same chunks."""
+    """A row of floats goes in with one struct pack_into, whatever sequence it is (the master's are lists):
+    the same floats either way (negative zero, infinities and whole numbers among them), in the same chunks,
+    as the values packed one by one."""
     import random
     import struct
 
