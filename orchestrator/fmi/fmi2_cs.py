@@ -27,10 +27,11 @@ class Fmi2CoSimulation(Fmi2):
     def _bind_step(self):
         """fmi2DoStep without argument conversion, its constant arguments (the component, fmi2True for
         noSetFMUStatePriorToCurrentPoint) converted once (:meth:`_preset`); the two times are converted by
-        their own type on each call, as ctypes would."""
+        their own type as ctypes would (the step size once while it is the same object)."""
         self._do_step, (self._component, _, _, self._no_prior) = self._preset("fmi2DoStep",
                                                                               (self._slave.component, 0.0, 0.0, 1))
         self._real = fmi2Real.from_param
+        self._size = self._size_param = None     # the last step size given (the very object) and its conversion
 
     def do_step(self, t: float, h: float):
         """fmi2DoStep over [t, t + h] (s). A step the FMU discards because it asks to end the simulation
@@ -38,7 +39,9 @@ class Fmi2CoSimulation(Fmi2):
         status worse than a warning raises FmuError."""
         self.time, logged = t, len(self.log)
         real = self._real
-        status = self._do_step(self._component, real(t), real(h), self._no_prior)
+        if h is not self._size:     # the master gives each FMU the same step size object every step
+            self._size, self._size_param = h, real(h)
+        status = self._do_step(self._component, real(t), self._size_param, self._no_prior)
         if status > 1:
             if status == DISCARD and self._asks_to_terminate(logged):
                 raise FmuTerminated(self.name, self._last_successful_time(t))

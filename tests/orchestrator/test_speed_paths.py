@@ -191,16 +191,20 @@ def test_a_pythonfmu_fmus_per_step_calls_keep_the_gil_and_give_what_fmpy_gives(f
         inputs = fmu.input_names()
         read, write = fmu.real_reader(names), fmu.real_writer(inputs) if inputs else None
         holding = [0.0, 0.0, 2.0] * (len(inputs) // 3) if name != "DeltaController" else [0.17, 0.17, 0.17] * 3
+        t = 0.0
         for k in range(40):
-            t = k * 5e-4
+            # the step size: the same object, then another one of the same value, then (but for the
+            # controller, which refuses it) another value
+            h = 5e-4 if k < 10 else float("5e-4") if k < 20 or name == "DeltaController" else [5e-4, 2.5e-4][k % 2]
             if inputs:
                 values = [v + 0.01 * ((k * 7 + i) % 5 - 2) for i, v in enumerate(holding)]
                 write(values)
                 plain._slave.setReal(plain.refs(inputs), values)
                 assert plain._slave.getReal(plain.refs(inputs)) == fmu._slave.getReal(fmu.refs(inputs)) == values
                 assert read() == plain._slave.getReal(plain.refs(names))      # the controller's feedthrough
-            fmu.do_step(t, 5e-4)
-            plain._slave.doStep(t, 5e-4)
+            fmu.do_step(t, h)
+            plain._slave.doStep(t, h)
+            t += h
             got = read()
             assert got == fmu._slave.getReal(fmu.refs(names)) == plain._slave.getReal(plain.refs(names))
             assert all(type(v) is float for v in got)
