@@ -194,9 +194,18 @@ def format_waypoints(points) -> str:
 
 
 def distance_to_polyline(points, waypoints) -> np.ndarray:
-    """Distance (m) of each point (M, 3) to the nearest segment of the polyline (N, 3)."""
-    pts = np.asarray(points, float)[:, None, :]
-    a = np.asarray(waypoints, float)[:-1][None]
-    ab = np.diff(np.asarray(waypoints, float), axis=0)[None]
-    u = np.clip(np.sum((pts - a) * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
-    return np.min(np.linalg.norm(pts - (a + u[..., None] * ab), axis=-1), axis=1)
+    """Distance (m) of each point (M, 3) to the nearest segment of the polyline (N, 3).
+
+    Coordinate by coordinate on (M, segments) arrays: the projection u = clip((p - a).ab / ab.ab, 0, 1) and
+    the norm of p - (a + u ab), each sum of three terms added left to right, the order of numpy's sum (and
+    norm) over an axis of three, so the same floats as on (M, segments, 3) arrays, about twice as fast (the
+    metrics take it of every row of a run; tests/components/test_fast_paths.py)."""
+    pts = np.asarray(points, float)
+    w = np.asarray(waypoints, float)
+    a, ab = w[:-1], np.diff(w, axis=0)
+    px, py, pz = pts[:, 0:1], pts[:, 1:2], pts[:, 2:3]
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = ab[:, 0], ab[:, 1], ab[:, 2]
+    u = np.clip((((px - ax) * bx + (py - ay) * by) + (pz - az) * bz) / ((bx * bx + by * by) + bz * bz), 0.0, 1.0)
+    dx, dy, dz = px - (ax + u * bx), py - (ay + u * by), pz - (az + u * bz)
+    return np.min(np.sqrt((dx * dx + dy * dy) + dz * dz), axis=1)

@@ -203,3 +203,29 @@ def test_rk4_and_acceleration_closures_equal_the_reference_where_values_are_zero
         assert bits(flat(model.rk4_step(th, w, tau, 5e-4, substeps))) == bits(want)
         assert bits(flat(model.rk4_step(th, w, tau, 5e-4, substeps, model.pose(th)))) == bits(want)
     assert checked > 1000
+
+
+def _distance_on_3d_arrays(points, waypoints):
+    """distance_to_polyline as it was written on (M, segments, 3) arrays: the reference for its fast form."""
+    pts = np.asarray(points, float)[:, None, :]
+    a = np.asarray(waypoints, float)[:-1][None]
+    ab = np.diff(np.asarray(waypoints, float), axis=0)[None]
+    u = np.clip(np.sum((pts - a) * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
+    return np.min(np.linalg.norm(pts - (a + u[..., None] * ab), axis=-1), axis=1)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_distance_to_polyline_equals_the_3d_array_form(seed):
+    """Bit for bit, on random points and polylines (some points on segments, at waypoints, beyond the ends)
+    and on the star's waypoints with points near its path."""
+    from components.cartesian import distance_to_polyline, star_waypoints
+
+    rng = np.random.default_rng(seed)
+    waypoints = rng.normal(0, 0.1, (int(rng.integers(2, 14)), 3)) if seed else np.asarray(star_waypoints(), float)
+    t = rng.uniform(-0.2, 1.2, (700, 1))
+    i = rng.integers(0, len(waypoints) - 1, 700)
+    points = waypoints[i] + t * (waypoints[i + 1] - waypoints[i]) + rng.normal(0, 1e-3, (700, 3)) * (t > 0.5)
+    points[:20] = waypoints[rng.integers(0, len(waypoints), 20)]
+    got, want = distance_to_polyline(points, waypoints), _distance_on_3d_arrays(points, waypoints)
+    assert got.dtype == want.dtype and got.shape == want.shape
+    assert got.tobytes() == want.tobytes()
