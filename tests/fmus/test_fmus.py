@@ -13,7 +13,7 @@ from components.dynamics import holding_torque, total_energy
 from components.joint_spline import JointPlan
 from components.kinematics import inverse_kinematics
 from components.parameters import RobotParameters
-from components.plant import state_derivative
+from components.plant import ScalarModel, state_derivative
 from orchestrator.fmi.base import FmuError
 from orchestrator.fmi.fmi2_cs import Fmi2CoSimulation as Fmu
 
@@ -107,6 +107,29 @@ def test_controller_equals_hand_computed_pid(fmu_paths):
             fmu.do_step(k * H, H)
 
 
+def test_controller_whole_writes_and_reads_equal_piecewise_ones(fmu_paths):
+    """The master's write of every input in order and its read of tau (the controller's own fast path) give
+    bit for bit what writes of one vector at a time, in another order, and reads of one element at a time
+    give (BlockReals' way), fresh or held, whatever is read between."""
+    rng = np.random.default_rng(4)
+    with _controller(fmu_paths["DeltaController"]) as fast, Fmu(fmu_paths["DeltaController"], "pid2") as plain:
+        plain.instantiate(0.0)
+        plain.exit_initialization()
+        inputs = fast.refs(V3("theta_ref") + V3("theta") + V3("tau_ff"))
+        for k in range(60):
+            values = [float(v) for v in rng.normal(0, 0.1, 9)]
+            if k % 7 != 3:                                    # some steps set nothing: tau is held
+                fast.set_reals(inputs, values)
+                for name, part in (("tau_ff", values[6:]), ("theta", values[3:6]), ("theta_ref", values[:3])):
+                    plain.set_reals(plain.refs(V3(name)), part)
+            want = [plain.get_reals(plain.refs([f"tau[{j}]"]))[0] for j in (1, 2, 3)]
+            assert fast.get_reals(fast.refs(V3("tau"))) == want
+            assert fast.get_reals(fast.refs(V3("tau"))) == want      # twice: the same sample
+            fast.do_step(k * H, H)
+            plain.do_step(k * H, H)
+            assert fast.get_reals(fast.refs(V3("tau"))) == plain.get_reals(plain.refs(V3("tau")[::-1]))[::-1]
+
+
 def test_controller_output_is_calculated_in_initialisation_mode(fmu_paths):
     """tau is initial = calculated: read in initialisation mode it is the first sample's PID of the inputs
     and parameters set so far (I_0 = e h, D_0 = 0), the same value after leaving it, held after the step."""
@@ -178,6 +201,25 @@ def test_plant_falls_as_components_predict_and_conserves_energy(fmu_paths):
     e = [total_energy(P, row[:3], row[3:6]) for row in out]
     # RK4 at 0.5 ms drifts ~2e-7 relative through this violent fall; a wrong model drifts by far more
     assert np.max(np.abs(np.array(e) - e[0])) / abs(e[0]) < 1e-6
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_plant_steps_exactly_as_the_model_methods_do(fmu_paths, substeps):
+    """The FMU's step (the model's float functions, no conversions) gives bit for bit what ScalarModel.rk4_step
+    and ScalarModel.position give, step after step, under a torque that changes every step."""
+    model = ScalarModel(P)
+    tau0 = holding_torque(P, THETA0)
+    theta, omega = [float(v) for v in THETA0], [0.0, 0.0, 0.0]
+    names = V3("theta") + V3("omega") + ["x", "y", "z"]
+    with _plant(fmu_paths["DeltaPlant"], THETA0, substeps=substeps) as fmu:
+        read = fmu.real_reader(names)
+        for k in range(300):
+            tau = [float(v) + 0.4 * np.sin(0.05 * k + j) for j, v in enumerate(tau0)]
+            fmu.set_reals(fmu.refs(V3("tau")), tau)
+            fmu.do_step(k * H, H)
+            theta, omega = model.rk4_step(theta, omega, tau, H, substeps)
+            assert read() == fmu.get_reals(fmu.refs(names)) == [*theta, *omega, *model.position(theta)]
+    assert max(abs(a - b) for a, b in zip(theta, THETA0)) > 1e-3      # it moved
 
 
 @pytest.mark.parametrize("name", ["DeltaPlanner", "DeltaController", "DeltaPlant"])
