@@ -14,7 +14,7 @@ SPAWN_TIME is the parent's time.time() just before it started this process. Prin
   instantiating them (FmuBase.instantiate: the extraction, orchestrator.fmi.files.extraction_folder, the library
   and the slave's own imports), initialisation (orchestrator.cosim.master.initialise minus those),
   the loop (the rest of orchestrator.cosim.master.run), the plots (what is left to wait for of the
-  process drawing them, orchestrator.outputs.plots.PlotProcess.run_plots, or drawing them here where
+  process drawing them, orchestrator.outputs.plot_process.PlotProcess.run_plots, which draws them here where
   there is no such process) and the rest of the command (scenario, metrics.json, summary);
 - ``end``: from the spawn to the last line, before the process leaves (as the command line does).
 """
@@ -32,7 +32,7 @@ import orchestrator.tools.run_folder as run_folder  # noqa: E402
 import orchestrator.fmi.base  # noqa: E402
 import orchestrator.fmi.files  # noqa: E402
 import orchestrator.cosim.master  # noqa: E402
-import orchestrator.outputs.plots  # noqa: E402
+import orchestrator.outputs.plot_process  # noqa: E402
 
 IMPORT = time.perf_counter() - T0
 
@@ -53,7 +53,7 @@ def main(out_dir, fmu_dir, spawn):
         setattr(owner, name, timed)
 
     # the plots: drawn by a second process (PlotProcess.run_plots waits for it), or here (run_plots)
-    plots = getattr(orchestrator.outputs.plots, "PlotProcess", orchestrator.outputs.plots)
+    plots = orchestrator.outputs.plot_process.PlotProcess
     for owner, name, key in ((fmus.build, "ensure_fmus", "freshness"), (run_folder, "recording_observers", "recording_setup"),
                              (orchestrator.cosim.master, "open_fmu", "open"), (orchestrator.fmi.base.FmuBase, "instantiate", "instantiate"),
                              (orchestrator.fmi.files, "extraction_folder", "extraction"),

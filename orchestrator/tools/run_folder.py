@@ -74,9 +74,9 @@ def run_into_folder(scenario, paths, out_dir: Path, label: str, output_interval=
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
 
     ``realtime``: a real-time factor to pace the run at (None: as fast as it goes). ``plotter``: the
-    :class:`~orchestrator.outputs.plots.PlotProcess` that draws the plots (started here when not given; the
+    :class:`~orchestrator.outputs.plot_process.PlotProcess` that draws the plots (started here when not given; the
     sooner it starts, the more of its matplotlib import the run hides)."""
-    from ..outputs.plots import PlotProcess
+    from ..outputs.plot_process import PlotProcess
 
     plotter = plotter or (PlotProcess() if plots and scenario.metrics else None)
     try:
@@ -94,6 +94,9 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     out_dir.mkdir(parents=True, exist_ok=True)
     observers, mode, waypoints = recording_observers(scenario, out_dir / "results.csv", every)
     _, metrics, plot_data = observers
+    label = f"({mode})" if mode else ""
+    if plotter is not None and scenario.metrics:     # it makes the figures while the run goes
+        plotter.prepare(scenario.metrics, out_dir, waypoints, label)
     pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
     try:
         results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer, report=tell)
@@ -107,7 +110,7 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
               f"t = {results.stopped_by['time']:g} s", file=sys.stderr)
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
     if plotter is not None and scenario.metrics:
-        plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, f"({mode})" if mode else "")
+        plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, label)
     elif plots and not scenario.metrics:       # a run that only records: its outputs, one panel per FMU
         from ..outputs.plots import outputs_plot
 
@@ -143,7 +146,7 @@ def cmd_run(args) -> None:
     """``delta-cosim run``: the scenario into the output folder (:func:`run_into_folder`), then its :func:`summary`.
     ``args.realtime_factor`` is a real-time factor > 0 when ``args.realtime`` is set (the command line
     checks that), else None."""
-    from ..outputs.plots import PlotProcess
+    from ..outputs.plot_process import PlotProcess
 
     plotter = PlotProcess()     # first: it imports matplotlib on the other core while this one prepares the run
     try:

@@ -3,7 +3,7 @@ label and legend entry lies inside the figure (the y labels of joints 1 and 3, w
 labels beside them, used to stick out at the left edge). Real figures of a real short run."""
 import pytest
 
-from orchestrator.outputs import plots
+from orchestrator.outputs import figures, plots
 from orchestrator.cli import main
 from orchestrator.tools.run_folder import recording_observers
 from orchestrator.cosim.master import run
@@ -38,7 +38,7 @@ def test_the_run_figures_and_the_outputs_figure_keep_every_text_inside(fmu_paths
     observers, mode, waypoints = recording_observers(scenario, tmp_path / "results.csv")
     run(scenario, fmu_paths, observers=observers)
     data = observers[2]
-    for _, draw in plots.run_figures(data, scenario.metrics, tmp_path, waypoints, f"({mode})"):
+    for _, draw in figures.run_figures(data, scenario.metrics, tmp_path, waypoints, f"({mode})"):
         draw()
     plots.outputs_plot(data, tmp_path, "(star)")
     assert set(checked) == {"path.png", "tracking.png", "torque.png", "tracking_error.png", "reference_jerk.png",
@@ -67,7 +67,7 @@ def test_tracking_errors_are_drawn_in_mrad(fmu_paths, tmp_path, checked, monkeyp
     observers, mode, waypoints = recording_observers(scenario, tmp_path / "results.csv")
     run(scenario, fmu_paths, observers=observers)
     data = observers[2]
-    for _, draw in plots.run_figures(data, scenario.metrics, tmp_path, waypoints, ""):
+    for _, draw in figures.run_figures(data, scenario.metrics, tmp_path, waypoints, ""):
         draw()
     t, error = data.envelope("error")
     for j, (label, lines) in enumerate(drawn["tracking_error.png"]):

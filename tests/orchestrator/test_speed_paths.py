@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from orchestrator.fmi import cache
-from orchestrator.outputs import plots
+from orchestrator.outputs import plot_process, plots
 
 SPEC = {"reference": "a.r", "measured": "a.m", "torque": "a.u"}
 NAMES = [f"a.{s}[{j}]" for s in "rmu" for j in (1, 2, 3)]
@@ -64,12 +64,12 @@ def test_decimated_plot_keeps_every_columns_min_and_max():
 def test_the_plot_process_writes_what_run_plots_writes(tmp_path):
     spec = dict(SPEC, reference_acceleration="a.u")
     data, _, _ = _fed(3000, spec=spec)
-    files = plots.PlotProcess().run_plots(data, spec, tmp_path, label="(x)")
+    files = plot_process.PlotProcess().run_plots(data, spec, tmp_path, label="(x)")
     assert [f.name for f in files] == ["tracking.png", "torque.png", "tracking_error.png", "reference_jerk.png"]
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f.name for f in files)
     for f in files:
         assert f.read_bytes()[:4] == b"\x89PNG"
-    closed = plots.PlotProcess()
+    closed = plot_process.PlotProcess()
     closed.close()                       # nothing sent: it leaves without drawing
     assert closed._proc is None
 
@@ -77,7 +77,7 @@ def test_the_plot_process_writes_what_run_plots_writes(tmp_path):
 def test_a_plot_process_that_fails_says_why(tmp_path):
     data, _, _ = _fed(100)
     with pytest.raises(RuntimeError, match="drawing the plots"):
-        plots.PlotProcess().run_plots(data, SPEC, tmp_path / "no" / "such" / "folder")
+        plot_process.PlotProcess().run_plots(data, SPEC, tmp_path / "no" / "such" / "folder")
 
 
 def _zip_copy(src: Path, dst: Path, comment: bytes = b""):

@@ -1,0 +1,228 @@
+"""The run's figures drawn by a second process, so that little of their cost is left after the run's loop.
+
+That process is started before the run and, while the run goes, imports matplotlib, makes the figures
+from the plot spec (:meth:`PlotProcess.prepare`), draws each once on stand-in data to warm matplotlib's
+caches (:class:`~orchestrator.outputs.figures.RunFigure`) and forks, so that one copy of it draws each half
+of the figures on its own core. What is left once the data comes is filling the lines and drawing.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import struct
+import sys
+from pathlib import Path
+
+from . import figures, plots
+
+_HEADER = struct.Struct("<q")
+
+
+class PlotProcess:
+    """:func:`~orchestrator.outputs.figures.run_plots` in a second process, started before the run.
+
+    Send it what the figures are (:meth:`prepare`) as soon as that is known, then the data
+    (:meth:`run_plots`). A process that cannot be started leaves the drawing to this one. Ctrl-C is for
+    the run: the drawing process ignores it; it is stopped when the run does not get to its plots
+    (:meth:`close`), and leaves when its input closes with no data sent (this process gone).
+    """
+
+    def __init__(self):
+        import subprocess
+        import tempfile
+
+        self._err = tempfile.TemporaryFile()
+        self._prepared = None
+        env = {**os.environ, "MPLBACKEND": "Agg"}       # a process of its own, which only writes files
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import plot_from_pipe; "
+                                           "plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                          stderr=self._err, env=env)
+        except OSError:
+            self._proc = None
+
+    def _send(self, message) -> None:
+        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            self._proc.stdin.write(_HEADER.pack(len(data)) + data)
+            self._proc.stdin.flush()
+        except BrokenPipeError:          # it has died: run_plots says why
+            pass
+
+    def prepare(self, spec: dict, out_dir, waypoints=None, label: str = "") -> None:
+        """Let the drawing process make the figures that :meth:`run_plots` with these arguments will draw."""
+        if self._proc is not None:
+            self._prepared = (spec, str(out_dir), waypoints, label)
+            self._send(("prepare", spec, waypoints, label))
+
+    def run_plots(self, data, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
+        """As :func:`~orchestrator.outputs.figures.run_plots`, drawn by the other process; waits until every
+        file is written. Figures prepared with other arguments are made anew."""
+        if self._proc is None:
+            return figures.run_plots(data, spec, out_dir, waypoints, label)
+        if not _same(self._prepared, (spec, str(out_dir), waypoints, label)):
+            self._send(("prepare", spec, waypoints, label))
+        self._send(("draw", data, str(out_dir)))
+        try:
+            self._proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        if self._proc.wait() != 0:
+            self._err.seek(0)
+            said = self._err.read().decode(errors="replace").strip()[-2000:]
+            raise RuntimeError(f"the process drawing the plots in {out_dir} failed: {said or self._proc.returncode}")
+        self._proc = None
+        return [Path(out_dir) / name for name in figures.file_names(spec)]
+
+    def close(self) -> None:
+        """Stop the drawing process, which has nothing to draw (the run did not get to its plots); it may
+        still be importing matplotlib, which is not worth waiting for. Its forked half, if any, leaves when
+        it finds its input from that process closed."""
+        if self._proc is not None:
+            self._proc.kill()
+            self._proc.wait()
+            try:
+                self._proc.stdin.close()
+            except OSError:
+                pass
+            self._proc = None
+
+
+def _same(a, b) -> bool:
+    """Whether two (spec, out_dir, waypoints, label) are the same figures (waypoints: arrays or lists)."""
+    return a is not None and pickle.dumps(a) == pickle.dumps(b)
+
+
+def _read(stream):
+    """The next message on ``stream``, or None at its end."""
+    head = stream.read(_HEADER.size)
+    if len(head) < _HEADER.size:
+        return None
+    return pickle.loads(stream.read(_HEADER.unpack(head)[0]))
+
+
+def _waiting(stream) -> bool:
+    """Whether ``stream`` has input to read now (where that cannot be told: no)."""
+    try:
+        import select
+
+        return bool(select.select([stream], [], [], 0)[0])
+    except (ImportError, OSError, ValueError):
+        return False
+
+
+def plot_from_pipe() -> None:
+    """The drawing process's main: import matplotlib, then follow the messages on stdin (none: leave).
+
+    ``("prepare", spec, waypoints, label)`` shares the figures out and forks: the copy makes and warms
+    its half and gets the data through a pipe from this process, which then makes and warms its own
+    half (one after the other, so that the run keeps a core to itself; each process makes its figures
+    after the fork, so that drawing them copies no page of the other's). ``("draw", data, out_dir)``
+    draws them. It leaves with ``os._exit`` once the files are written (the files are closed by then;
+    the interpreter's teardown of matplotlib would only make the run wait)."""
+    import gc
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    plots.pyplot()
+    gc.disable()            # a short-lived process: collections would only cost time, memory stays small
+    stdin = sys.stdin.buffer
+    message, child, to_child, mine = _read(stdin), None, None, []
+    code = 0
+    try:
+        while message is not None:
+            if message[0] == "prepare":
+                if child is not None:    # prepared anew: the copy made for the old figures is not needed
+                    os.close(to_child)
+                    os.waitpid(child, 0)
+                    child = None
+                _, spec, waypoints, label = message
+                mine, theirs = _share(figures.run_figure_list(spec, label, waypoints))
+                if theirs and hasattr(os, "fork"):
+                    data_end, to_child = os.pipe()
+                    ready_end, ready = os.pipe()
+                    child = os.fork()
+                    if child == 0:
+                        os.close(to_child)
+                        os.close(ready_end)
+                        _draw_in_copy(theirs, data_end, ready)
+                    os.close(data_end)
+                    os.close(ready)
+                    _wait_for(stdin, ready_end)      # its half warmed (or it is gone), or the data is in
+                    os.close(ready_end)
+                else:
+                    mine = mine + theirs
+                _make_and_warm(mine, stdin)
+            elif message[0] == "draw":
+                if child is not None:
+                    raw = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+                    with os.fdopen(to_child, "wb") as pipe:
+                        pipe.write(_HEADER.pack(len(raw)) + raw)
+                    to_child = None
+                for figure in mine:
+                    figure.draw(message[1], message[2])
+                break
+            message = _read(stdin)
+    except BaseException:
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    if child is not None:
+        if to_child is not None:
+            os.close(to_child)
+        _, status = os.waitpid(child, 0)
+        code = code or (1 if status != 0 else 0)
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def _make_and_warm(made, data) -> None:
+    """Make every figure of ``made``, then warm them, the heaviest first, until ``data`` has input."""
+    for figure in made:
+        figure.prepare()
+    for figure in sorted(made, key=lambda f: -f.weight):
+        if _waiting(data):
+            break
+        figure.warm()
+
+
+def _wait_for(*streams) -> None:
+    """Until one of ``streams`` (files or descriptors) has input or is closed (where that cannot be told: at once)."""
+    try:
+        import select
+
+        select.select(streams, [], [])
+    except (ImportError, OSError, ValueError):
+        pass
+
+
+def _draw_in_copy(theirs, data_end, ready) -> None:
+    """The forked copy's main: make and warm ``theirs``, say so on ``ready``, then draw them with the data
+    read from ``data_end`` (closed with none: leave)."""
+    code = 0
+    try:
+        with os.fdopen(data_end, "rb") as pipe:
+            _make_and_warm(theirs, pipe)
+            os.close(ready)
+            message = _read(pipe)
+            if message is not None:
+                for figure in theirs:
+                    figure.draw(message[1], message[2])
+    except BaseException:
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def _share(made) -> tuple:
+    """[RunFigure] -> two lists of about equal weight, the heaviest first."""
+    halves, weights = ([], []), [0.0, 0.0]
+    for figure in sorted(made, key=lambda f: -f.weight):
+        side = 0 if weights[0] <= weights[1] else 1
+        halves[side].append(figure)
+        weights[side] += figure.weight
+    return halves
