@@ -27,13 +27,23 @@ JOINTS = 3
 class RunFigure:
     """One figure of a run, ``name`` in ``out_dir``: :meth:`make` lays it out from the spec, :meth:`draw` puts
     the data in and saves it. ``weight`` is about what its draw costs once made and warmed: CPU ms measured
-    on the star (to share the figures out between two processes)."""
+    on the star (to share the figures out between two processes).
+
+    ``title_placed``: the titles are put at the top of their axes (``y=1.0``), where matplotlib puts them
+    too unless something drawn above the axes would overlap them; then matplotlib's search for a free
+    place (a fifth of a figure's cost) is not needed. Of what these figures draw, only a y axis's offset
+    text ("1e-5", data-dependent) can be there: a figure that gets one is drawn again the usual way."""
 
     name, weight = "", 0.0
 
     def __init__(self, spec: dict, label: str = "", waypoints=None):
         self.spec, self.label, self.waypoints = spec, label, waypoints
         self.fig, self.lines, self.made = None, [], None
+        self.title_placed = True
+
+    def title(self, ax, text: str) -> None:
+        """Give ``ax`` its title, placed where matplotlib would put it (:attr:`title_placed`)."""
+        ax.set_title(text, y=1.0 if self.title_placed else None)
 
     def prepare(self, count: int = JOINTS) -> None:
         """Make the figure (:meth:`make`) for ``count`` lines where their number depends on the data."""
@@ -79,7 +89,12 @@ class RunFigure:
             self.prepare(count)
         self._fill(self.series(data))
         fig, self.fig, self.lines, self.made = self.fig, None, [], None
-        return plots.save_figure(fig, Path(out_dir) / self.name)
+        path = plots.save_figure(fig, Path(out_dir) / self.name)
+        if self.title_placed and any(ax.yaxis.offsetText.get_visible() and ax.yaxis.offsetText.get_text()
+                                     for ax in fig.axes if ax.get_title()):
+            self.title_placed = False    # an offset text ("1e-5") above the axes: matplotlib places the title
+            path = self.draw(data, out_dir)
+        return path
 
 
 class PathFigure(RunFigure):
@@ -96,7 +111,8 @@ class PathFigure(RunFigure):
         if "reference_position" in self.spec:
             self.lines += ax.plot([], [], lw=1.0, label="reference")
         self.lines += ax.plot([], [], lw=1.0, label="platform")
-        ax.set(xlabel="x [mm]", ylabel="y [mm]", title=f"End-effector path {self.label}", aspect="equal")
+        ax.set(xlabel="x [mm]", ylabel="y [mm]", aspect="equal")
+        self.title(ax, f"End-effector path {self.label}")
         ax.legend(fontsize=8)
         self.fig = fig
 
@@ -112,9 +128,9 @@ class PathFigure(RunFigure):
 class JointsFigure(RunFigure):
     """Signals over time, one panel a joint: tracking (Fig. 4), torque (Fig. 5), tracking error (Fig. 6)."""
 
-    def __init__(self, spec, label, waypoints, name, signals, ylabel, title, weight):
+    def __init__(self, spec, label, waypoints, name, signals, ylabel, heading, weight):
         super().__init__(spec, label, waypoints)
-        self.name, self.signals, self.ylabel, self.title, self.weight = name, signals, ylabel, title, weight
+        self.name, self.signals, self.ylabel, self.heading, self.weight = name, signals, ylabel, heading, weight
 
     def make(self, count: int = JOINTS) -> None:
         fig, axes = plots.pyplot().subplots(JOINTS, 1, figsize=(plots.TIME_FIGURE_WIDTH, 7), sharex=True)
@@ -128,7 +144,7 @@ class JointsFigure(RunFigure):
             ax.grid(alpha=0.3)
         if len(self.signals) > 1:
             axes[0].legend(fontsize=8)
-        axes[0].set_title(f"{self.title} {self.label}")
+        self.title(axes[0], f"{self.heading} {self.label}")
         axes[-1].set_xlabel("t [s]")
         self.fig = fig
 
@@ -151,7 +167,8 @@ class JerkFigure(RunFigure):
         self.lines = []
         for j in range(count):
             self.lines += ax.plot([], [], lw=0.8, label=f"joint {j + 1}")
-        ax.set(xlabel="t [s]", ylabel="jerk [rad/s^3]", title=f"Reference jerk {self.label}")
+        ax.set(xlabel="t [s]", ylabel="jerk [rad/s^3]")
+        self.title(ax, f"Reference jerk {self.label}")
         ax.legend(fontsize=8)
         self.fig = fig
 
