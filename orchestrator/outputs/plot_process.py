@@ -15,7 +15,8 @@ from pathlib import Path
 
 from . import figures, plots
 
-_HEADER = struct.Struct("<q")
+_HEADER = struct.Struct("<cq")
+"""A message's header: its kind (b"P": figures to prepare, b"D": the data to draw), its length."""
 
 
 class PlotProcess:
@@ -41,10 +42,10 @@ class PlotProcess:
         except OSError:
             self._proc = None
 
-    def _send(self, message) -> None:
+    def _send(self, kind: bytes, message) -> None:
         data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         try:
-            self._proc.stdin.write(_HEADER.pack(len(data)) + data)
+            self._proc.stdin.write(_HEADER.pack(kind, len(data)) + data)
             self._proc.stdin.flush()
         except BrokenPipeError:          # it has died: run_plots says why
             pass
@@ -53,7 +54,7 @@ class PlotProcess:
         """Let the drawing process make the figures that :meth:`run_plots` with these arguments will draw."""
         if self._proc is not None:
             self._prepared = (spec, str(out_dir), waypoints, label)
-            self._send(("prepare", spec, waypoints, label))
+            self._send(b"P", (spec, waypoints, label))
 
     def run_plots(self, data, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
         """As :func:`~orchestrator.outputs.figures.run_plots`, drawn by the other process; waits until every
@@ -61,8 +62,8 @@ class PlotProcess:
         if self._proc is None:
             return figures.run_plots(data, spec, out_dir, waypoints, label)
         if not _same(self._prepared, (spec, str(out_dir), waypoints, label)):
-            self._send(("prepare", spec, waypoints, label))
-        self._send(("draw", data, str(out_dir)))
+            self._send(b"P", (spec, waypoints, label))
+        self._send(b"D", (data, str(out_dir)))
         try:
             self._proc.stdin.close()
         except BrokenPipeError:
@@ -94,11 +95,17 @@ def _same(a, b) -> bool:
 
 
 def _read(stream):
-    """The next message on ``stream``, or None at its end."""
+    """The next message on ``stream``: (kind, header and pickled message as read), or None at its end."""
     head = stream.read(_HEADER.size)
     if len(head) < _HEADER.size:
         return None
-    return pickle.loads(stream.read(_HEADER.unpack(head)[0]))
+    kind, size = _HEADER.unpack(head)
+    return kind, head + stream.read(size)
+
+
+def _message(raw: bytes):
+    """The message that :func:`_read` read as ``raw``."""
+    return pickle.loads(memoryview(raw)[_HEADER.size:])
 
 
 def _waiting(stream) -> bool:
@@ -114,10 +121,10 @@ def _waiting(stream) -> bool:
 def plot_from_pipe() -> None:
     """The drawing process's main: import matplotlib, then follow the messages on stdin (none: leave).
 
-    ``("prepare", spec, waypoints, label)`` shares the figures out and forks: the copy makes and warms
+    A message ``P`` (spec, waypoints, label) shares the figures out and forks: the copy makes and warms
     its half and gets the data through a pipe from this process, which then makes and warms its own
     half (one after the other, so that the run keeps a core to itself; each process makes its figures
-    after the fork, so that drawing them copies no page of the other's). ``("draw", data, out_dir)``
+    after the fork, so that drawing them copies no page of the other's). A message ``D`` (data, out_dir)
     draws them. It leaves with ``os._exit`` once the files are written (the files are closed by then;
     the interpreter's teardown of matplotlib would only make the run wait)."""
     import gc
@@ -131,12 +138,13 @@ def plot_from_pipe() -> None:
     code = 0
     try:
         while message is not None:
-            if message[0] == "prepare":
+            kind, raw = message
+            if kind == b"P":
                 if child is not None:    # prepared anew: the copy made for the old figures is not needed
                     os.close(to_child)
                     os.waitpid(child, 0)
                     child = None
-                _, spec, waypoints, label = message
+                spec, waypoints, label = _message(raw)
                 mine, theirs = _share(figures.run_figure_list(spec, label, waypoints))
                 if theirs and hasattr(os, "fork"):
                     data_end, to_child = os.pipe()
@@ -153,14 +161,14 @@ def plot_from_pipe() -> None:
                 else:
                     mine = mine + theirs
                 _make_and_warm(mine, stdin)
-            elif message[0] == "draw":
-                if child is not None:
-                    raw = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+            elif kind == b"D":
+                if child is not None:        # as read: the copy unpickles it while this process does
                     with os.fdopen(to_child, "wb") as pipe:
-                        pipe.write(_HEADER.pack(len(raw)) + raw)
+                        pipe.write(raw)
                     to_child = None
+                data, out_dir = _message(raw)
                 for figure in mine:
-                    figure.draw(message[1], message[2])
+                    figure.draw(data, out_dir)
                 break
             message = _read(stdin)
     except BaseException:
@@ -207,8 +215,9 @@ def _draw_in_copy(theirs, data_end, ready) -> None:
             os.close(ready)
             message = _read(pipe)
             if message is not None:
+                data, out_dir = _message(message[1])
                 for figure in theirs:
-                    figure.draw(message[1], message[2])
+                    figure.draw(data, out_dir)
     except BaseException:
         import traceback
 
