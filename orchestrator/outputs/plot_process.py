@@ -186,13 +186,34 @@ def plot_from_pipe() -> None:
 
 
 def _make_and_warm(made, data) -> None:
-    """Make every figure of ``made``, then warm them, the heaviest first, until ``data`` has input."""
-    for figure in made:
-        figure.prepare()
-    for figure in sorted(made, key=lambda f: -f.weight):
-        if _waiting(data):
-            break
-        figure.warm()
+    """Make every figure of ``made``, then warm them, the heaviest first, until ``data`` has input (what is
+    left is made at the draw); on idle CPU only (:func:`_idle`), so that the run, which is going on
+    meanwhile, is not slowed."""
+    _idle(True)
+    try:
+        for figure in made:
+            if _waiting(data):
+                return
+            figure.prepare()
+        for figure in sorted(made, key=lambda f: -f.weight):
+            if _waiting(data):
+                return
+            figure.warm()
+    finally:
+        _idle(False)
+
+
+def _idle(on: bool) -> None:
+    """Run this process only when a core would be idle otherwise (Linux's SCHED_IDLE), or as usual again.
+
+    A process may go back from SCHED_IDLE to the usual policy at its nice value without privileges
+    (Linux 2.6.39 on). Where the policy is not there or not allowed, the process runs as it is: the
+    warming then only costs the run the CPU it takes."""
+    try:
+        policy = os.SCHED_IDLE if on else os.SCHED_OTHER
+        os.sched_setscheduler(0, policy, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass
 
 
 def _wait_for(*streams) -> None:
