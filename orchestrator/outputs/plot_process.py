@@ -37,7 +37,7 @@ class PlotProcess:
         env = {**os.environ, "MPLBACKEND": "Agg"}       # a process of its own, which only writes files
         try:
             self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import plot_from_pipe; "
-                                           "plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                           "plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                           stderr=self._err, env=env)
         except OSError:
             self._proc = None
@@ -61,6 +61,7 @@ class PlotProcess:
         file is written. Figures prepared with other arguments are made anew."""
         if self._proc is None:
             return figures.run_plots(data, spec, out_dir, waypoints, label)
+        idle(False, self._proc.pid)     # it may be warming a figure still: the rest is not on idle CPU
         if not _same(self._prepared, (spec, str(out_dir), waypoints, label)):
             self._send(b"P", (spec, waypoints, label))
         self._send(b"D", (data, str(out_dir)))
@@ -68,10 +69,15 @@ class PlotProcess:
             self._proc.stdin.close()
         except BrokenPipeError:
             pass
-        if self._proc.wait() != 0:
+        if self._proc.stdout.read(1) != b"0":        # a drawing failed, or the process died
+            self._proc.wait()
             self._err.seek(0)
             said = self._err.read().decode(errors="replace").strip()[-2000:]
             raise RuntimeError(f"the process drawing the plots in {out_dir} failed: {said or self._proc.returncode}")
+        import threading
+
+        # the files are written; the process leaves on its own, and is waited for by a thread, not the run
+        threading.Thread(target=self._proc.wait, daemon=True).start()
         self._proc = None
         return [Path(out_dir) / name for name in figures.file_names(spec)]
 
@@ -125,8 +131,9 @@ def plot_from_pipe() -> None:
     its half and gets the data through a pipe from this process, which then makes and warms its own
     half (one after the other, so that the run keeps a core to itself; each process makes its figures
     after the fork, so that drawing them copies no page of the other's). A message ``D`` (data, out_dir)
-    draws them. It leaves with ``os._exit`` once the files are written (the files are closed by then;
-    the interpreter's teardown of matplotlib would only make the run wait)."""
+    draws them. Once every file is written it says so on stdout (``0``; ``1``: a drawing failed,
+    on stderr), which is what the run waits for, not for this process to end; it then leaves with
+    ``os._exit`` (the files are closed by then; the interpreter's teardown of matplotlib is not needed)."""
     import gc
     import signal
 
@@ -134,7 +141,7 @@ def plot_from_pipe() -> None:
     plots.pyplot()
     gc.disable()            # a short-lived process: collections would only cost time, memory stays small
     stdin = sys.stdin.buffer
-    message, child, to_child, mine = _read(stdin), None, None, []
+    message, child, to_child, done, mine = _read(stdin), None, None, None, []
     code = 0
     try:
         while message is not None:
@@ -142,6 +149,7 @@ def plot_from_pipe() -> None:
             if kind == b"P":
                 if child is not None:    # prepared anew: the copy made for the old figures is not needed
                     os.close(to_child)
+                    os.close(done)
                     os.waitpid(child, 0)
                     child = None
                 spec, waypoints, label = _message(raw)
@@ -149,13 +157,14 @@ def plot_from_pipe() -> None:
                 if theirs and hasattr(os, "fork"):
                     data_end, to_child = os.pipe()
                     ready_end, ready = os.pipe()
+                    done, done_there = os.pipe()
                     child = os.fork()
                     if child == 0:
-                        os.close(to_child)
-                        os.close(ready_end)
-                        _draw_in_copy(theirs, data_end, ready)
-                    os.close(data_end)
-                    os.close(ready)
+                        for end in (to_child, ready_end, done):
+                            os.close(end)
+                        _draw_in_copy(theirs, data_end, ready, done_there)
+                    for end in (data_end, ready, done_there):
+                        os.close(end)
                     _wait_for(stdin, ready_end)      # its half warmed (or it is gone), or the data is in
                     os.close(ready_end)
                 else:
@@ -163,6 +172,7 @@ def plot_from_pipe() -> None:
                 _make_and_warm(mine, stdin)
             elif kind == b"D":
                 if child is not None:        # as read: the copy unpickles it while this process does
+                    idle(False, child)
                     with os.fdopen(to_child, "wb") as pipe:
                         pipe.write(raw)
                     to_child = None
@@ -179,17 +189,19 @@ def plot_from_pipe() -> None:
     if child is not None:
         if to_child is not None:
             os.close(to_child)
-        _, status = os.waitpid(child, 0)
-        code = code or (1 if status != 0 else 0)
+        code = code or (0 if os.read(done, 1) == b"0" else 1)     # nothing: it died
     sys.stderr.flush()
+    os.write(sys.stdout.fileno(), b"0" if code == 0 else b"1")    # the files are written: the run goes on
+    if child is not None:
+        os.waitpid(child, 0)
     os._exit(code)
 
 
 def _make_and_warm(made, data) -> None:
     """Make every figure of ``made``, then warm them, the heaviest first, until ``data`` has input (what is
-    left is made at the draw); on idle CPU only (:func:`_idle`), so that the run, which is going on
+    left is made at the draw); on idle CPU only (:func:`idle`), so that the run, which is going on
     meanwhile, is not slowed."""
-    _idle(True)
+    idle(True)
     try:
         for figure in made:
             if _waiting(data):
@@ -200,18 +212,20 @@ def _make_and_warm(made, data) -> None:
                 return
             figure.warm()
     finally:
-        _idle(False)
+        idle(False)
 
 
-def _idle(on: bool) -> None:
-    """Run this process only when a core would be idle otherwise (Linux's SCHED_IDLE), or as usual again.
+def idle(on: bool, pid: int = 0) -> None:
+    """Run process ``pid`` (0: this one) only when a core would be idle otherwise (Linux's SCHED_IDLE), or
+    as usual again. The drawing process warms its figures so, and whoever hands it the data first sets it
+    back (the run for it, it for its forked half), so that it does not finish the figure it was warming on
+    a busy machine's leftovers.
 
-    A process may go back from SCHED_IDLE to the usual policy at its nice value without privileges
-    (Linux 2.6.39 on). Where the policy is not there or not allowed, the process runs as it is: the
-    warming then only costs the run the CPU it takes."""
+    A process may put one of the same user back from SCHED_IDLE to the usual policy at nice 0 without
+    privileges (Linux 2.6.39 on). Where the policy is not there or not allowed, the process runs as it
+    is: the warming then costs the run the CPU it takes."""
     try:
-        policy = os.SCHED_IDLE if on else os.SCHED_OTHER
-        os.sched_setscheduler(0, policy, os.sched_param(0))
+        os.sched_setscheduler(pid, os.SCHED_IDLE if on else os.SCHED_OTHER, os.sched_param(0))
     except (AttributeError, OSError):
         pass
 
@@ -226,9 +240,9 @@ def _wait_for(*streams) -> None:
         pass
 
 
-def _draw_in_copy(theirs, data_end, ready) -> None:
-    """The forked copy's main: make and warm ``theirs``, say so on ``ready``, then draw them with the data
-    read from ``data_end`` (closed with none: leave)."""
+def _draw_in_copy(theirs, data_end, ready, done) -> None:
+    """The forked copy's main: make and warm ``theirs``, say so on ``ready`` (closed), then draw them with
+    the data read from ``data_end`` (closed with none: leave) and say how that went on ``done``."""
     code = 0
     try:
         with os.fdopen(data_end, "rb") as pipe:
@@ -245,6 +259,7 @@ def _draw_in_copy(theirs, data_end, ready) -> None:
         traceback.print_exc()
         code = 1
     sys.stderr.flush()
+    os.write(done, b"0" if code == 0 else b"1")
     os._exit(code)
 
 
