@@ -100,7 +100,7 @@ class RunFigure:
 class PathFigure(RunFigure):
     """The end effector's path in the x-y plane against the waypoints and the reference (Fig. 3)."""
 
-    name, weight = "path.png", 45.0
+    name, weight = "path.png", 33.0
 
     def make(self, count: int = JOINTS) -> None:
         fig, ax = plots.pyplot().subplots(figsize=(5.5, 5))
@@ -160,7 +160,7 @@ class JointsFigure(RunFigure):
 class JerkFigure(RunFigure):
     """The reference jerk of every joint over time, one line a joint, in one panel."""
 
-    name, weight = "reference_jerk.png", 41.0
+    name, weight = "reference_jerk.png", 33.0
 
     def make(self, count: int = JOINTS) -> None:
         fig, ax = plots.pyplot().subplots(figsize=(plots.TIME_FIGURE_WIDTH, 3.5))
@@ -184,9 +184,9 @@ def run_figure_list(spec: dict, label: str = "", waypoints=None) -> list:
     """The :class:`RunFigure` objects of a run with plot spec ``spec`` (not made yet), in the files' order."""
     figures = [PathFigure(spec, label, waypoints)] if "position" in spec else []
     for name, signals, ylabel, title, weight in (
-            ("tracking.png", (spec["reference"], spec["measured"]), "theta [rad]", "Joint tracking", 73.0),
-            ("torque.png", (spec["torque"],), "tau [N*m]", "Joint torque", 70.0),
-            ("tracking_error.png", ("error",), "error [mrad]", "Tracking error theta_ref - theta", 72.0)):
+            ("tracking.png", (spec["reference"], spec["measured"]), "theta [rad]", "Joint tracking", 57.0),
+            ("torque.png", (spec["torque"],), "tau [N*m]", "Joint torque", 57.0),
+            ("tracking_error.png", ("error",), "error [mrad]", "Tracking error theta_ref - theta", 57.0)):
         figures.append(JointsFigure(spec, label, waypoints, name, signals, ylabel, title, weight))
     if "reference_acceleration" in spec:
         figures.append(JerkFigure(spec, label, waypoints))

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.recording import signal_columns
+from .png import write_png
 
 
 def pyplot():
@@ -40,11 +41,29 @@ def lay_out(fig):
 
 
 def save_figure(fig, path):
+    """Lay ``fig`` out, save it to ``path`` at :data:`DPI` and close it. A PNG is rendered by matplotlib as
+    always and encoded by :func:`~orchestrator.outputs.png.write_png` (the same pixels, in less than half
+    of Pillow's time); other formats are matplotlib's own."""
+    import io
+
+    import matplotlib
+
     lay_out(fig)
-    # zlib's fastest level: about an eighth off each save, files about a quarter bigger
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+    path = Path(path)
+    if path.suffix.lower() == ".png":
+        pixels = io.BytesIO()
+        fig.savefig(pixels, dpi=DPI, format="rgba")
+        drawn = getattr(fig.canvas, "renderer", None)   # the Agg renderer that drew them: their size
+        size = (int(drawn.width), int(drawn.height)) if hasattr(drawn, "width") else (0, 0)
+        if size[0] * size[1] * 4 == pixels.getbuffer().nbytes:
+            write_png(path, pixels.getbuffer(), *size, DPI,
+                      f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+        else:                                # a canvas that is not Agg's: matplotlib's own PNG
+            fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+    else:
+        fig.savefig(path, dpi=DPI)
     pyplot().close(fig)
-    return Path(path)
+    return path
 
 
 MAX_BUCKETS = TIME_AXES_PIXELS
