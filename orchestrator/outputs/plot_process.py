@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import signal
 import struct
 import sys
 from pathlib import Path
@@ -38,7 +39,7 @@ class PlotProcess:
         try:
             self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import plot_from_pipe; "
                                            "plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                          stderr=self._err, env=env)
+                                          stderr=self._err, env=env, start_new_session=hasattr(os, "killpg"))
         except OSError:
             self._proc = None
 
@@ -83,10 +84,13 @@ class PlotProcess:
 
     def close(self) -> None:
         """Stop the drawing process, which has nothing to draw (the run did not get to its plots); it may
-        still be importing matplotlib, which is not worth waiting for. Its forked half, if any, leaves when
-        it finds its input from that process closed."""
+        still be importing matplotlib, which is not worth waiting for. Its forked half, if any, goes with it
+        (they are a process group of their own)."""
         if self._proc is not None:
-            self._proc.kill()
+            try:                         # its own process group (start_new_session): it and its forked half
+                os.killpg(self._proc.pid, signal.SIGKILL)
+            except (AttributeError, OSError):
+                self._proc.kill()
             self._proc.wait()
             try:
                 self._proc.stdin.close()
@@ -135,7 +139,6 @@ def plot_from_pipe() -> None:
     on stderr), which is what the run waits for, not for this process to end; it then leaves with
     ``os._exit`` (the files are closed by then; the interpreter's teardown of matplotlib is not needed)."""
     import gc
-    import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     plots.pyplot()
@@ -173,9 +176,9 @@ def plot_from_pipe() -> None:
             elif kind == b"D":
                 if child is not None:        # as read: the copy unpickles it while this process does
                     idle(False, child)
-                    with os.fdopen(to_child, "wb") as pipe:
+                    end, to_child = to_child, None
+                    with os.fdopen(end, "wb") as pipe:
                         pipe.write(raw)
-                    to_child = None
                 data, out_dir = _message(raw)
                 for figure in mine:
                     figure.draw(data, out_dir)
@@ -191,7 +194,10 @@ def plot_from_pipe() -> None:
             os.close(to_child)
         code = code or (0 if os.read(done, 1) == b"0" else 1)     # nothing: it died
     sys.stderr.flush()
-    os.write(sys.stdout.fileno(), b"0" if code == 0 else b"1")    # the files are written: the run goes on
+    try:
+        os.write(sys.stdout.fileno(), b"0" if code == 0 else b"1")    # the files are written: the run goes on
+    except OSError:                      # the run is gone: nobody to tell
+        pass
     if child is not None:
         os.waitpid(child, 0)
     os._exit(code)
@@ -259,7 +265,10 @@ def _draw_in_copy(theirs, data_end, ready, done) -> None:
         traceback.print_exc()
         code = 1
     sys.stderr.flush()
-    os.write(done, b"0" if code == 0 else b"1")
+    try:
+        os.write(done, b"0" if code == 0 else b"1")
+    except OSError:                      # the other half is gone (stopped by the run): nobody to tell
+        pass
     os._exit(code)
 
 
