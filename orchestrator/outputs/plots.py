@@ -2,7 +2,8 @@
 
 No backend is chosen here: a figure is saved to a file whatever the backend, and a notebook's inline
 backend stays as it is. The command line chooses Agg before anything imports pyplot
-(:func:`orchestrator.cli.entry`), and so does :class:`PlotProcess` for its own process."""
+(:func:`orchestrator.cli.entry`), and so does :class:`~orchestrator.outputs.plot_process.PlotProcess` for its
+own process. The five figures of a run are in :mod:`orchestrator.outputs.figures`."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.recording import signal_columns
+from .png import write_png
 
 
 def pyplot():
@@ -39,11 +41,29 @@ def lay_out(fig):
 
 
 def save_figure(fig, path):
+    """Lay ``fig`` out, save it to ``path`` at :data:`DPI` and close it. A PNG is rendered by matplotlib as
+    always and encoded by :func:`~orchestrator.outputs.png.write_png` (the same pixels, in less than half
+    of Pillow's time); other formats are matplotlib's own."""
+    import io
+
+    import matplotlib
+
     lay_out(fig)
-    # zlib's fastest level: about an eighth off each save, files about a quarter bigger
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+    path = Path(path)
+    if path.suffix.lower() == ".png":
+        pixels = io.BytesIO()
+        fig.savefig(pixels, dpi=DPI, format="rgba")
+        drawn = getattr(fig.canvas, "renderer", None)   # the Agg renderer that drew them: their size
+        size = (int(drawn.width), int(drawn.height)) if hasattr(drawn, "width") else (0, 0)
+        if size[0] * size[1] * 4 == pixels.getbuffer().nbytes:
+            write_png(path, pixels.getbuffer(), *size, DPI,
+                      f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+        else:                                # a canvas that is not Agg's: matplotlib's own PNG
+            fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+    else:
+        fig.savefig(path, dpi=DPI)
     pyplot().close(fig)
-    return Path(path)
+    return path
 
 
 MAX_BUCKETS = TIME_AXES_PIXELS
@@ -119,178 +139,6 @@ class PlotData:
     def sampled(self, names) -> np.ndarray:
         """The first row of each bucket for the given signals, (buckets, len(names))."""
         return self.first[:self.used][:, [self.names.index(n) for n in names]]
-
-
-def run_figures(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
-    """The figures of :func:`run_plots` as [(weight, draw)]: ``draw()`` makes one figure, saves it and
-    returns its path; ``weight`` is about what it costs (its axes times its signals), to share them out."""
-    out_dir = Path(out_dir)
-    figures = []
-
-    def path_figure():
-        fig, ax = pyplot().subplots(figsize=(5.5, 5))
-        p = data.sampled(spec["position"])
-        if waypoints is not None:
-            w = np.asarray(waypoints)
-            ax.plot(w[:, 0] * 1e3, w[:, 1] * 1e3, "k--o", ms=3, lw=0.8, label="waypoints")
-        if "reference_position" in spec:
-            r = data.sampled(spec["reference_position"])
-            ax.plot(r[:, 0] * 1e3, r[:, 1] * 1e3, lw=1.0, label="reference")
-        ax.plot(p[:, 0] * 1e3, p[:, 1] * 1e3, lw=1.0, label="platform")
-        ax.set(xlabel="x [mm]", ylabel="y [mm]", title=f"End-effector path {label}", aspect="equal")
-        ax.legend(fontsize=8)
-        return save_figure(fig, out_dir / "path.png")
-
-    def joints_figure(name, signals, ylabel, title):
-        fig, axes = pyplot().subplots(3, 1, figsize=(TIME_FIGURE_WIDTH, 7), sharex=True)
-        for k, signal in enumerate(signals):
-            t, y = data.envelope(signal)
-            y = y * MRAD if signal == "error" else y
-            for j, ax in enumerate(axes):
-                ax.plot(t, y[:, j], lw=0.9, label=["reference", "measured"][k] if len(signals) > 1 else None)
-        for j, ax in enumerate(axes):
-            ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
-            ax.grid(alpha=0.3)
-        if len(signals) > 1:
-            axes[0].legend(fontsize=8)
-        axes[0].set_title(f"{title} {label}")
-        axes[-1].set_xlabel("t [s]")
-        return save_figure(fig, out_dir / name)
-
-    def jerk_figure():
-        t, jerk = data.envelope("jerk")
-        fig, ax = pyplot().subplots(figsize=(TIME_FIGURE_WIDTH, 3.5))
-        for j in range(jerk.shape[1]):
-            ax.plot(t, jerk[:, j], lw=0.8, label=f"joint {j + 1}")
-        ax.set(xlabel="t [s]", ylabel="jerk [rad/s^3]", title=f"Reference jerk {label}")
-        ax.legend(fontsize=8)
-        return save_figure(fig, out_dir / "reference_jerk.png")
-
-    if "position" in spec:
-        figures.append((2, path_figure))
-    for name, signals, ylabel, title in (
-            ("tracking.png", (spec["reference"], spec["measured"]), "theta [rad]", "Joint tracking"),
-            ("torque.png", (spec["torque"],), "tau [N*m]", "Joint torque"),
-            ("tracking_error.png", ("error",), "error [mrad]", "Tracking error theta_ref - theta")):
-        figures.append((3 + len(signals), lambda args=(name, signals, ylabel, title): joints_figure(*args)))
-    if "reference_acceleration" in spec:
-        figures.append((2, jerk_figure))
-    return figures
-
-
-def run_plots(data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
-    """Path against the waypoints (Fig. 3), joint tracking (Fig. 4), torques (Fig. 5),
-    tracking error (Fig. 6) and reference jerk, from thinned data (:class:`PlotData`)."""
-    return [draw() for _, draw in run_figures(data, spec, out_dir, waypoints, label)]
-
-
-class PlotProcess:
-    """:func:`run_plots` in a second process, started before the run: it imports matplotlib (a few
-    tenths of a second) while this process plans and steps, then draws what :meth:`run_plots` sends.
-
-    Where the system can fork, that process splits the figures with a copy of itself once the data
-    is in (this process only waits by then), so the two cores draw. A process that cannot be started
-    leaves the drawing to this one. Ctrl-C is for the run: the drawing process ignores it; it is
-    stopped when the run does not get to its plots (:meth:`close`), and leaves when its input closes
-    with nothing sent (this process gone).
-    """
-
-    def __init__(self):
-        import os
-        import subprocess
-        import sys
-        import tempfile
-
-        self._err = tempfile.TemporaryFile()
-        env = {**os.environ, "MPLBACKEND": "Agg"}       # a process of its own, which only writes files
-        try:
-            self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import _plot_from_pipe; "
-                                           "_plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                          stderr=self._err, env=env)
-        except OSError:
-            self._proc = None
-
-    def run_plots(self, data: PlotData, spec: dict, out_dir, waypoints=None, label: str = "") -> list:
-        """As :func:`run_plots`, drawn by the other process; waits until every file is written."""
-        import pickle
-
-        if self._proc is None:
-            return run_plots(data, spec, out_dir, waypoints, label)
-        job = pickle.dumps((data, spec, str(out_dir), waypoints, label), protocol=pickle.HIGHEST_PROTOCOL)
-        try:
-            self._proc.stdin.write(job)
-            self._proc.stdin.close()
-        except BrokenPipeError:
-            pass
-        if self._proc.wait() != 0:
-            self._err.seek(0)
-            said = self._err.read().decode(errors="replace").strip()[-2000:]
-            raise RuntimeError(f"the process drawing the plots in {out_dir} failed: {said or self._proc.returncode}")
-        self._proc = None
-        return [Path(out_dir) / name for name in _names(spec)]
-
-    def close(self) -> None:
-        """Stop the drawing process, which has nothing to draw (the run did not get to its plots); it may
-        still be importing matplotlib, which is not worth waiting for."""
-        if self._proc is not None:
-            self._proc.kill()
-            self._proc.wait()
-            try:
-                self._proc.stdin.close()
-            except OSError:
-                pass
-            self._proc = None
-
-
-def _names(spec: dict) -> list:
-    """The files :func:`run_plots` writes for ``spec``, in order."""
-    return ((["path.png"] if "position" in spec else []) + ["tracking.png", "torque.png", "tracking_error.png"]
-            + (["reference_jerk.png"] if "reference_acceleration" in spec else []))
-
-
-def _plot_from_pipe() -> None:
-    """The drawing process's main: import matplotlib, then draw the pickled job read from stdin (none: leave)."""
-    import os
-    import pickle
-    import signal
-    import sys
-    import traceback
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    pyplot()
-    job = sys.stdin.buffer.read()
-    if not job:
-        return
-    figures = run_figures(*pickle.loads(job))
-    mine, theirs = _share(figures)
-    child = os.fork() if theirs and hasattr(os, "fork") else None
-    if child is None:
-        mine = mine + theirs
-    todo = theirs if child == 0 else mine
-    try:
-        for draw in todo:
-            draw()
-    except BaseException:
-        traceback.print_exc()
-        if child == 0:
-            os._exit(1)
-        raise
-    if child == 0:
-        os._exit(0)
-    if child is not None:
-        _, status = os.waitpid(child, 0)
-        if status != 0:
-            sys.exit(1)
-
-
-def _share(figures) -> tuple:
-    """[(weight, draw)] -> (draws, draws) of about equal weight, the heaviest first."""
-    halves, weights = ([], []), [0, 0]
-    for weight, draw in sorted(figures, key=lambda f: -f[0]):
-        side = 0 if weights[0] <= weights[1] else 1
-        halves[side].append(draw)
-        weights[side] += weight
-    return halves
 
 
 def outputs_plot(data: PlotData, out_dir, label: str = "") -> Path:
