@@ -168,3 +168,44 @@ def leave(code: int, hard: bool = False) -> None:
         except (OSError, ValueError):
             pass
     os._exit(code)
+
+
+def other_cpu(current=None, allowed=None):
+    """A CPU for a helper process of the run (results.csv's writer, the plots' drawer): one this process
+    may run on, other than the one it runs on now (the next in its allowed set); None when it has no
+    other, or where that cannot be told (not Linux).
+
+    Left to itself, Linux wakes a helper on the CPU of the process that woke it (the run writing to its
+    pipe), so that the run and its helper share one core while the other idles: measured on 2 cores,
+    the run then waited 50-90 ms for results.csv's writer, which had fallen a megabyte behind. ``current``
+    and ``allowed`` are for tests (default: read from ``/proc/self/stat`` and the process's affinity)."""
+    try:
+        if allowed is None:
+            allowed = os.sched_getaffinity(0)
+        if current is None:
+            with open("/proc/self/stat", "rb") as stat:      # field 39, "processor": the CPU it last ran on
+                current = int(stat.read().rsplit(b")", 1)[1].split()[36])
+    except (AttributeError, OSError, ValueError, IndexError):
+        return None
+    cpus = sorted(allowed)
+    if len(cpus) < 2:
+        return None
+    return cpus[(cpus.index(current) + 1) % len(cpus)] if current in cpus else cpus[-1]
+
+
+def pin(pid: int, cpus) -> bool:
+    """Let process ``pid`` (0: this one) run only on ``cpus`` (a set of CPU numbers); False where that cannot
+    be done (not Linux, the process gone, the set refused): the process then runs where it did."""
+    try:
+        os.sched_setaffinity(pid, cpus)
+        return True
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
+def cpus():
+    """The CPUs this process may run on (a set), or None where that cannot be told."""
+    try:
+        return os.sched_getaffinity(0)
+    except (AttributeError, OSError):
+        return None

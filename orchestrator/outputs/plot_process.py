@@ -14,6 +14,7 @@ import struct
 import sys
 from pathlib import Path
 
+from ..common.process import cpus, other_cpu, pin
 from . import figures, plots
 
 _HEADER = struct.Struct("<cq")
@@ -36,12 +37,17 @@ class PlotProcess:
         self._err = tempfile.TemporaryFile()
         self._prepared = None
         env = {**os.environ, "MPLBACKEND": "Agg"}       # a process of its own, which only writes files
+        self._cpus = None       # this process's CPUs, while the drawing process is kept off the run's core
         try:
             self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import plot_from_pipe; "
                                            "plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                           stderr=self._err, env=env, start_new_session=hasattr(os, "killpg"))
         except OSError:
             self._proc = None
+            return
+        cpu = other_cpu()       # while the run goes, not on its core (process.other_cpu says why)
+        if cpu is not None and pin(self._proc.pid, {cpu}):
+            self._cpus = cpus()
 
     def _send(self, kind: bytes, message) -> None:
         data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
@@ -63,6 +69,7 @@ class PlotProcess:
         if self._proc is None:
             return figures.run_plots(data, spec, out_dir, waypoints, label)
         idle(False, self._proc.pid)     # it may be warming a figure still: the rest is not on idle CPU
+        self.unpin()                    # and it draws on every CPU this process may use (its forked half too)
         if not _same(self._prepared, (spec, str(out_dir), waypoints, label)):
             self._send(b"P", (spec, waypoints, label))
         self._send(b"D", (data, str(out_dir)))
@@ -81,6 +88,17 @@ class PlotProcess:
         threading.Thread(target=self._proc.wait, daemon=True).start()
         self._proc = None
         return [Path(out_dir) / name for name in figures.file_names(spec)]
+
+    @property
+    def pid(self):
+        """The drawing process's id (None: there is none, or it has written its files)."""
+        return None if self._proc is None else self._proc.pid
+
+    def unpin(self) -> None:
+        """Let the drawing process run on every CPU this one may: it was kept off the run's core while
+        the run went (:func:`~orchestrator.common.process.other_cpu`); :meth:`run_plots` calls this."""
+        if self._proc is not None and self._cpus:
+            pin(self._proc.pid, self._cpus)
 
     def close(self) -> None:
         """Stop the drawing process, which has nothing to draw (the run did not get to its plots); it may
@@ -176,6 +194,9 @@ def plot_from_pipe() -> None:
             elif kind == b"D":
                 if child is not None:        # as read: the copy unpickles it while this process does
                     idle(False, child)
+                    mine_now = cpus()        # the CPUs the run gave this process back with the data
+                    if mine_now:
+                        pin(child, mine_now)
                     end, to_child = to_child, None
                     with os.fdopen(end, "wb") as pipe:
                         pipe.write(raw)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..common.process import other_cpu, pin
 from . import csv_pipe
 
 
@@ -52,12 +53,20 @@ class CsvWriter:
         self._proc = subprocess.Popen([sys.executable, "-c", f"from {csv_pipe.__name__} import main; main()",
                                        str(self.path)], stdin=subprocess.PIPE,
                                       stdout=subprocess.DEVNULL, stderr=self._err)
+        cpu = other_cpu()       # not woken on the run's own core (process.other_cpu says why)
+        if cpu is not None:
+            pin(self._proc.pid, {cpu})
         try:        # a pipe that holds a whole chunk: the run does not wait while the writer formats
             import fcntl
             fcntl.fcntl(self._proc.stdin.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
         except (ImportError, OSError):
             pass
         self._send(csv_header(names).encode())
+
+    @property
+    def pid(self):
+        """The writing process's id (None before :meth:`start`)."""
+        return None if self._proc is None else self._proc.pid
 
     def _send(self, data: bytes):
         try:

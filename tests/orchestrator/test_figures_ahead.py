@@ -125,3 +125,30 @@ def test_a_prepared_plot_process_that_is_closed_leaves(tmp_path):
     process.close()
     time.sleep(0.5)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_plot_process_forked_while_kept_off_the_run_s_core_writes_the_images_drawn_at_once(tmp_path):
+    """Prepared, so forked, while it is kept on one CPU (orchestrator.common.process.other_cpu), then given
+    every CPU back with the data: both halves draw, and the images are the same."""
+    import os
+    import time
+
+    mine = os.sched_getaffinity(0)
+    if len(mine) < 2:
+        pytest.skip("this machine has one CPU: no other to keep the drawing process on")
+    data = _data()
+    (tmp_path / "once").mkdir()
+    (tmp_path / "proc").mkdir()
+    reference = _drawn_at_once(data, tmp_path / "once")
+    two = set(sorted(mine)[:2])
+    try:
+        os.sched_setaffinity(0, two)
+        process = plot_process.PlotProcess()
+        kept = os.sched_getaffinity(process.pid)
+        process.prepare(SPEC, tmp_path / "proc", WAYPOINTS, LABEL)
+        time.sleep(0.5)                      # the fork happens while it is kept on one CPU, often
+        files = process.run_plots(data, SPEC, tmp_path / "proc", WAYPOINTS, LABEL)
+    finally:
+        os.sched_setaffinity(0, mine)
+    assert len(kept) == 1 and kept <= two
+    _assert_same_images(reference, {f.name: f for f in files})
