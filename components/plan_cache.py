@@ -6,9 +6,7 @@ loaded from here needs no scipy: :func:`cached_plan` returns the same (Reference
 PlanReport) as ``settings.plan_with_report(t_start)``, float for float.
 
 Where
-    ``$DELTA_COSIM_CACHE`` if set, else ``$XDG_CACHE_HOME/delta-cosim``, else
-    ``~/.cache/delta-cosim`` (the rule of orchestrator.fmi.cache, which components may not
-    import), subfolder ``plans/``. At most :data:`KEEP_PLANS` entries are kept: after a
+    Our cache folder (:func:`components.cache_folder.cache_folder`), subfolder ``plans/``. At most :data:`KEEP_PLANS` entries are kept: after a
     write the least recently used beyond that go (a hit touches its entry).
 
 Key
@@ -46,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cache_folder import cache_folder
 from .closed_loop import Reference
 from .parameters import ParameterError
 from .planner import PlannerSettings, PlanReport
@@ -68,9 +67,7 @@ _NUMPY = {(module, name) for module in ("numpy.core.multiarray", "numpy._core.mu
 
 def folder() -> Path:
     """The folder of the plan entries (not necessarily existing yet)."""
-    root = os.environ.get("DELTA_COSIM_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "delta-cosim")
-    return Path(root) / "plans"
+    return cache_folder() / "plans"
 
 
 @functools.lru_cache(maxsize=1)

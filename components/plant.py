@@ -12,13 +12,13 @@ reference; the tests compare the two to 1e-12). Small numpy arrays cost about
 1 us per operation, and a co-simulation step runs four evaluations 20,000 times
 a run: in plain floats one evaluation costs about 15 us instead of 140 us.
 
-:meth:`ScalarModel.rk4_step` and :meth:`ScalarModel.acceleration` run the right-hand side as
-two closures made once per model (:func:`_compile`): the pose of an angle triple (the arms'
-elbow centres, their sines and cosines, the platform position) and the acceleration at a pose.
-They are the floating-point operations of ``_centres``, ``_fk`` and ``_terms`` and of the
-mass-matrix solve, in the same order, spelled out with local names (no calls, tuples of tuples
-or attribute look-ups inside): RK4 costs about 3/4 of what the method-by-method version did, for
-the same floats. A caller that already knows the pose of the step's start (the plant FMU
+The right-hand side runs as closures made once per model (:func:`_compile`): the pose of an angle
+triple (the arms' elbow centres, their sines and cosines, the platform position, which
+:meth:`ScalarModel.pose` calls), the acceleration at a pose (:meth:`ScalarModel.acceleration`), and
+RK4 with both written out in each stage (:meth:`ScalarModel.rk4_step`). They are the floating-point
+operations of ``_centres``, ``_fk`` and ``_terms`` and of the mass-matrix solve, in the same order,
+spelled out with local names (no calls, tuples of tuples or attribute look-ups inside): RK4 costs
+about 3/4 of what the method-by-method version did, for the same floats. A caller that already knows the pose of the step's start (the plant FMU
 computes it for its position outputs) passes it, and the step computes one pose fewer.
 """
 from __future__ import annotations
@@ -50,12 +50,11 @@ class ScalarModel:
         self._meq = params.m_eq
         self._g = params.g
         self._k = params.arm_mass_moment * params.g
-        self._pose, self._accel, self._rk4 = _compile(self)
+        self.pose_floats, self._accel, self.rk4_floats = _compile(self)
         #: the compiled functions themselves, for a caller whose values are floats already (the plant FMU,
         #: every step): ``rk4_floats(t0, t1, t2, w0, w1, w2, tau0, tau1, tau2, dt, substeps, pose)`` -> the new
         #: (t0, t1, t2, w0, w1, w2), what :meth:`rk4_step` calls; ``pose_floats(t0, t1, t2)``, what :meth:`pose`
         #: calls (whose ValueError names the angles; this one's does not)
-        self.rk4_floats, self.pose_floats = self._rk4, self._pose
 
     def _centres(self, th):
         d, la = self._d, self._la
@@ -74,7 +73,7 @@ class ScalarModel:
         """The pose of theta (rad) as :meth:`rk4_step` takes it, 18 floats: per arm the elbow centre (m),
         the sine and the cosine of its angle, then the platform position (x, y, z) in m."""
         try:
-            return self._pose(float(th[0]), float(th[1]), float(th[2]))
+            return self.pose_floats(float(th[0]), float(th[1]), float(th[2]))
         except ValueError:
             raise ValueError(f"joint angles theta = ({', '.join(f'{v:.6g}' for v in th)}) rad do not close "
                              f"the kinematic chains (no assembly)") from None
@@ -196,7 +195,7 @@ class ScalarModel:
         kinematic terms of :meth:`_terms`, then M and the right-hand side, solved by Cramer's rule
         (M is symmetric positive definite, well conditioned), through the closures of :func:`_compile`.
         """
-        return list(self._accel(self._pose(float(th[0]), float(th[1]), float(th[2])),
+        return list(self._accel(self.pose_floats(float(th[0]), float(th[1]), float(th[2])),
                                 float(w[0]), float(w[1]), float(w[2]), float(tau[0]), float(tau[1]), float(tau[2])))
 
     def inverse_kinematics(self, p):
@@ -244,7 +243,7 @@ class ScalarModel:
         ``start``: :meth:`pose` of ``theta``, when the caller has it (then it is not computed again).
         Returns new (theta, omega) as lists of 3 floats.
         """
-        t0, t1, t2, w0, w1, w2 = self._rk4(float(theta[0]), float(theta[1]), float(theta[2]), float(omega[0]),
+        t0, t1, t2, w0, w1, w2 = self.rk4_floats(float(theta[0]), float(theta[1]), float(theta[2]), float(omega[0]),
                                            float(omega[1]), float(omega[2]), float(tau[0]), float(tau[1]),
                                            float(tau[2]), h / substeps, substeps, start)
         return [t0, t1, t2], [w0, w1, w2]

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import components
+from components.cache_folder import cache_folder
 
 from . import BUILT_IN, DEFAULT, FMU_DIR, pythonfmu_shim
 from .native import build as native
@@ -118,10 +119,8 @@ all while it does not change (:func:`known_imports`)."""
 
 def _cache_file() -> Path:
     """Where what the sources import is kept between processes, keyed by their text: in our cache folder
-    (``$DELTA_COSIM_CACHE``, else ``$XDG_CACHE_HOME/delta-cosim``, else ``~/.cache/delta-cosim``)."""
-    base = os.environ.get("DELTA_COSIM_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "delta-cosim")
-    return Path(base) / "fmu-source-imports.json"
+    (:func:`components.cache_folder.cache_folder`)."""
+    return cache_folder() / "fmu-source-imports.json"
 
 
 @functools.lru_cache(maxsize=1)

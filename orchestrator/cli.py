@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -63,8 +64,8 @@ def _with_flag(text: str, exc: Exception) -> str:
     if not argument:
         return text
     flag = "--" + argument.replace("_", "-")
-    head, sep, rest = text.partition(argument)
-    return head + flag + rest if sep else f"{text} with {flag}"
+    found = re.search(rf"(?<![\w./-]){re.escape(argument)}(?![\w./-])", text)   # a word, not part of a path
+    return text[:found.start()] + flag + text[found.end():] if found else f"{text} with {flag}"
 
 
 def refusal(exc: Exception, source: str = "") -> str:

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from components import parameters as _parameters
 
+from .. import FMU_DIR
 from ..toolchain import missing
 from .build_token import is_current, token
 from .c_header import STRING_MAX, c_string, variables_header
@@ -40,7 +41,7 @@ __all__ = ["AUTHOR", "CFLAGS", "C_PASSIVE_LINK_SPLITS", "DEFAULT_OUT", "DESCRIPT
            "is_current", "main", "model_description", "platforms", "source_files", "token",
            "unavailable_reason", "variables", "variables_header", "zip_fmu"]
 
-DEFAULT_OUT = Path("build") / "fmus"
+DEFAULT_OUT = Path(FMU_DIR)
 
 #: the modules in fmus/native/ whose code decides what a build writes
 PYTHON_SOURCES = ("variables.py", "model_description.py", "c_header.py", "compile_and_zip.py", "build_token.py",

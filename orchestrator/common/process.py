@@ -179,18 +179,20 @@ def other_cpu(current=None, allowed=None):
     pipe), so that the run and its helper share one core while the other idles: measured on 2 cores,
     the run then waited 50-90 ms for results.csv's writer, which had fallen a megabyte behind. ``current``
     and ``allowed`` are for tests (default: read from ``/proc/self/stat`` and the process's affinity)."""
+    if allowed is None:
+        allowed = cpus()
+    if allowed is None:
+        return None
     try:
-        if allowed is None:
-            allowed = os.sched_getaffinity(0)
         if current is None:
             with open("/proc/self/stat", "rb") as stat:      # field 39, "processor": the CPU it last ran on
                 current = int(stat.read().rsplit(b")", 1)[1].split()[36])
     except (AttributeError, OSError, ValueError, IndexError):
         return None
-    cpus = sorted(allowed)
-    if len(cpus) < 2:
+    order = sorted(allowed)
+    if len(order) < 2:
         return None
-    return cpus[(cpus.index(current) + 1) % len(cpus)] if current in cpus else cpus[-1]
+    return order[(order.index(current) + 1) % len(order)] if current in order else order[-1]
 
 
 def pin(pid: int, cpus) -> bool:

@@ -113,7 +113,7 @@ def _read_op(m: WiredFmu, names):
     a, b = positions[0], positions[-1] + 1
     if positions == list(range(a, b)):
         return checked_reader(m, list(names), into=(a, b))
-    read = m.read_all if list(names) == m.output_names else checked_reader(m, list(names))
+    read = checked_reader(m, list(names))     # (every output in order is contiguous: above)
 
     def read_scattered(row, t, k):
         for p, v in zip(positions, read(t)):

@@ -47,9 +47,8 @@ import time as _time
 
 import numpy as np
 
-from ..common.errors import CosimError, FmuTerminated, InitialisationError
+from ..common.errors import CosimError, FmuFileError, FmuTerminated, InitialisationError
 from ..common.process import InterruptHolder
-from ..common.errors import FmuFileError
 from ..fmi.base import FmuError
 from ..fmi.factory import open_fmu
 from ..system.contracts import ContractError
@@ -62,7 +61,6 @@ from .wiring import fmu_steps, wire
 
 __all__ = ["run", "fmu_steps", "ContractError", "CosimError", "InitialisationError", "LoopError"]
 """What callers take from here: the run, and the errors it raises (ContractError: from ports.resolve)."""
-
 
 
 def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None, pacer=None,

@@ -26,6 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from components.cache_folder import cache_folder
+
 KEEP_EXTRACTIONS = 40
 _DONE = ".delta-cosim-extracted"
 _HELD = {}
@@ -33,9 +35,8 @@ _HELD = {}
 
 
 def folder() -> Path:
-    """The cache folder (not necessarily existing yet)."""
-    return Path(os.environ.get("DELTA_COSIM_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "delta-cosim"))
+    """The cache folder (not necessarily existing yet): :func:`components.cache_folder.cache_folder`."""
+    return cache_folder()
 
 
 def file_digest(path) -> str:

@@ -10,15 +10,15 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from components.cache_folder import cache_folder as cache_root
+
 from ..common.errors import ScenarioError
 from .ssp_elements import located
 
 def cache_folder() -> Path:
     """Where FMUs from archives are extracted: ``$DELTA_COSIM_CACHE``, else ``$XDG_CACHE_HOME/delta-cosim``
     (``~/.cache/delta-cosim``), then ``ssp/``; a temporary folder of our own when that cannot be written."""
-    base = os.environ.get("DELTA_COSIM_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "delta-cosim")
-    folder = Path(base) / "ssp"
+    folder = cache_root() / "ssp"
     try:
         folder.mkdir(parents=True, exist_ok=True)
         if os.access(folder, os.W_OK):

@@ -4,17 +4,11 @@ refuses and why, and how an element is named in a message (:func:`located`: file
 from __future__ import annotations
 
 from ..common.errors import ScenarioError
-from .ssp_format import DC, OSP, OURS
+from .ssp_format import NAMESPACES, OSP, OURS
 
-NS = {
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
-    "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary",
-    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
-    "dc": DC,
-}
+NS = {**NAMESPACES,
+      "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+      "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary"}
 _PREFIX = {uri: prefix for prefix, uri in NS.items()}
 
 _TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")

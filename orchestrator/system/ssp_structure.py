@@ -9,10 +9,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..common.errors import ScenarioError
-from .ports import Port, unit_of
+from .ports import unit_of
 from .ssp_archive import archive_member, extract
 from .ssp_elements import NS, located, qname
-from .ssp_format import connection
+from .ssp_format import connection, port_named
 from .ssp_units import Units
 
 FMU_TYPE = "application/x-fmu-sharedlibrary"
@@ -138,8 +138,7 @@ def read_connections(system, by_name: dict, units: Units, ours, file: str) -> tu
             f = checked_number(t.get("factor", 1.0), f"{located(file, t)} factor")
             o = checked_number(t.get("offset", 0.0), f"{located(file, t)} offset")
             factor, offset = f * factor, f * offset + o
-        pa = (a.ports or {}).get(x) or Port(x, x)
-        pb = (b.ports or {}).get(y) or Port(y, y)
+        pa, pb = port_named(a.ports or {}, x), port_named(b.ports or {}, y)
         source, target = f"{a.name}.{pa.contract}", f"{b.name}.{pb.contract}"
         if target in fed:
             raise ScenarioError(f"{where}: {b.name}.{y} is fed twice (also from {fed[target]})")

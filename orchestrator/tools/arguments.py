@@ -67,12 +67,12 @@ def lone_fmu(args, mode=None):
     from ..common.errors import ScenarioError
     from ..system.one_fmu import fmu_scenario
 
-    if mode:
-        raise ScenarioError(f"{args.command} needs a scenario with our planner, not an FMU alone ({args.scenario})")
     for argument in ("plant", "plant_interface", "mode"):
         if getattr(args, argument, None):
             raise ScenarioError(f"{argument} applies to a scenario, not to an FMU run alone ({args.scenario})",
                                 argument=argument)
+    if mode:
+        raise ScenarioError(f"{args.command} needs a scenario with our planner, not an FMU alone ({args.scenario})")
     given = {name: getattr(args, name, None) for name in ("interface", "stop_time", "step_size", "tolerance", "input")}
     return fmu_scenario(args.scenario, given["interface"] or "", given["stop_time"], given["step_size"],
                         given["tolerance"], given["input"])

@@ -94,9 +94,9 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     out_dir.mkdir(parents=True, exist_ok=True)
     observers, mode, waypoints = recording_observers(scenario, out_dir / "results.csv", every)
     _, metrics, plot_data = observers
-    label = f"({mode})" if mode else ""
+    title = f"({mode})" if mode else ""            # the figures' (the progress bar keeps ``label``)
     if plotter is not None and scenario.metrics:     # it makes the figures while the run goes
-        plotter.prepare(scenario.metrics, out_dir, waypoints, label)
+        plotter.prepare(scenario.metrics, out_dir, waypoints, title)
     pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
     try:
         results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer, report=tell)
@@ -110,7 +110,7 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
               f"t = {results.stopped_by['time']:g} s", file=sys.stderr)
     write_file(out_dir / "metrics.json", json.dumps(summary, indent=2) + "\n")
     if plotter is not None and scenario.metrics:
-        plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, label)
+        plotter.run_plots(plot_data, scenario.metrics, out_dir, waypoints, title)
     elif plots and not scenario.metrics:       # a run that only records: its outputs, one panel per FMU
         from ..outputs.plots import outputs_plot
 

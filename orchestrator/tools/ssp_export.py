@@ -54,10 +54,9 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..common.errors import ScenarioError
+from ..common.errors import FmuFileError, ScenarioError
 from ..cosim.initialise import instantiate, leave_initialisation
 from ..cosim.wiring import fmu_steps, instance_parameters, scalar_links, transformed_links, wire
-from ..common.errors import FmuFileError
 from ..fmi.base import FmuError
 from ..fmi.factory import open_fmu
 from ..fmi.files import read_fmu_file

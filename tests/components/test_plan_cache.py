@@ -248,8 +248,12 @@ def test_the_folder_is_kept_to_the_newest_entries(cache):
     assert plan_key(PlannerSettings(), 0.0) + ".plan" in left
     assert [p for p in old if not p.exists()] == old[:6]                  # the least recently used went
     assert not stale.exists() and running.exists()
+    new = cache / (plan_key(PlannerSettings(), 0.0) + ".plan")
+    os.utime(new, (1e9 - 1, 1e9 - 1))          # the oldest now, until a hit uses it
+    cached_plan(PlannerSettings())
     prune(cache, keep=3)
     assert len(list(cache.glob("*.plan"))) == 3
+    assert sorted(cache.glob("*.plan")) == sorted([new, old[-1], old[-2]])   # the hit counted as a use
 
 
 def test_no_scipy_is_imported_by_the_planner_modules_or_a_kept_plan(cache):

@@ -315,3 +315,18 @@ def test_a_lone_fmu_exports_as_an_archive_and_is_refused_by_compare(tmp_path, fm
     capfd.readouterr()
     assert _refused(capfd, main(["compare", str(fmu), "--out", str(tmp_path / "c"), "--fmu-dir", fmu_dir])) == \
         f"delta-cosim: error: compare needs a scenario with our planner, not an FMU alone ({fmu})"
+    assert _refused(capfd, main(["run", str(fmu), "--mode", "cartesian", "--out", str(tmp_path / "r"),
+                                 "--fmu-dir", fmu_dir])) == \
+        f"delta-cosim: error: --mode applies to a scenario, not to an FMU run alone ({fmu})"
+
+
+def test_a_flag_named_in_a_message_is_not_written_into_a_path():
+    """The command line puts a keyword argument's flag where the message names the argument, never inside a
+    file name that happens to contain it."""
+    from orchestrator.cli import refusal
+    from orchestrator.common.errors import ScenarioError
+
+    exc = ScenarioError("runs/no_stop_time.ssp: give stop_time", argument="stop_time")
+    assert refusal(exc) == "runs/no_stop_time.ssp: give --stop-time"
+    assert refusal(ScenarioError("a.toml: needs a value", argument="stop_time")) == \
+        "a.toml: needs a value with --stop-time"

@@ -166,3 +166,11 @@ def test_interrupt_keeps_partial_results_and_frees_fmus(fmu_paths):
     assert len(err.value.results.time) == 101 and not err.value.results.complete
     again = run(load_scenario().with_times(stop_time=0.01), fmu_paths)   # the freed FMUs load again
     assert again.complete and len(again.time) == 21
+
+
+def test_the_progress_bar_is_labelled_with_the_command(tmp_path, fmu_dir, capsys):
+    """The bar says which command runs (``run [###...``): the sweep's crash report and the fuzz harness tell
+    it from a run's last words by that."""
+    assert main(["run", "--stop-time", "0.05", "--out", str(tmp_path), "--fmu-dir", fmu_dir]) == 0
+    bars = [line for line in capsys.readouterr().err.splitlines() if "% step " in line]
+    assert bars and all(line.startswith("run [") for line in bars), bars

@@ -114,16 +114,43 @@ def test_the_plot_process_prepared_ahead_writes_the_images_drawn_at_once(tmp_pat
     _assert_same_images(reference, {f.name: f for f in files})
 
 
+def _group(pgid: int) -> list:
+    """The live processes of process group ``pgid`` (from /proc: field 5 of each stat, zombies left out)."""
+    import os
+
+    members = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                fields = open(f"/proc/{entry}/stat", "rb").read().rsplit(b")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != b"Z":
+                members.append(int(entry))
+    return members
+
+
+def _until(condition, seconds: float) -> bool:
+    """Whether ``condition()`` came true within ``seconds`` (polled)."""
+    import time
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return condition()
+
+
 def test_a_prepared_plot_process_that_is_closed_leaves(tmp_path):
     """Closed before the data comes (the run did not get to its plots): it and its forked half leave and
     write nothing."""
-    import time
-
     process = plot_process.PlotProcess()
     process.prepare(SPEC, tmp_path, WAYPOINTS, LABEL)
-    time.sleep(1.0)                          # long enough for matplotlib's import and the fork, often
+    pgid = process.pid                       # its own process group (start_new_session)
+    assert _until(lambda: len(_group(pgid)) == 2, 120), "the drawing process never forked its half"
     process.close()
-    time.sleep(0.5)
+    assert _until(lambda: not _group(pgid), 60), f"left running after close: {_group(pgid)}"
     assert list(tmp_path.iterdir()) == []
 
 
@@ -131,7 +158,6 @@ def test_a_plot_process_forked_while_kept_off_the_run_s_core_writes_the_images_d
     """Prepared, so forked, while it is kept on one CPU (orchestrator.common.process.other_cpu), then given
     every CPU back with the data: both halves draw, and the images are the same."""
     import os
-    import time
 
     mine = os.sched_getaffinity(0)
     if len(mine) < 2:
@@ -146,9 +172,13 @@ def test_a_plot_process_forked_while_kept_off_the_run_s_core_writes_the_images_d
         process = plot_process.PlotProcess()
         kept = os.sched_getaffinity(process.pid)
         process.prepare(SPEC, tmp_path / "proc", WAYPOINTS, LABEL)
-        time.sleep(0.5)                      # the fork happens while it is kept on one CPU, often
+        pgid = process.pid
+        assert _until(lambda: len(_group(pgid)) == 2, 120), "the drawing process never forked its half"
+        half = next(p for p in _group(pgid) if p != pgid)
+        half_kept = os.sched_getaffinity(half)
         files = process.run_plots(data, SPEC, tmp_path / "proc", WAYPOINTS, LABEL)
     finally:
         os.sched_setaffinity(0, mine)
     assert len(kept) == 1 and kept <= two
+    assert half_kept == kept                 # forked while kept there
     _assert_same_images(reference, {f.name: f for f in files})

@@ -32,7 +32,10 @@ def test_other_cpu_reads_where_this_process_runs():
         os.sched_setaffinity(0, {first, second})
         found = other_cpu()
         assert found in {first, second}
-        os.sched_setaffinity(0, {second})        # now it runs on `second`, and may run on both again
+        os.sched_setaffinity(0, {second})        # it runs on `second` now (moved before the call returns)
+        assert other_cpu(allowed={first, second}) == first
+        os.sched_setaffinity(0, {first})
+        assert other_cpu(allowed={first, second}) == second
         os.sched_setaffinity(0, {first, second})
         assert other_cpu(allowed={first, second}) in {first, second}
     finally:

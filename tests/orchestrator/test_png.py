@@ -1,5 +1,7 @@
 """Our PNG writer (orchestrator.outputs.png) keeps every pixel: what it writes reads back as what it was
 given, and a figure saved through plots.save_figure has the pixels of matplotlib's own PNG of it."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -20,7 +22,10 @@ def test_a_written_png_reads_back_as_the_pixels_given(tmp_path):
 
 
 @pytest.mark.parametrize("size", [(8.0, 7.0), (5.5, 5.0), (8.0, 3.5)])
-def test_save_figure_writes_the_pixels_of_matplotlibs_own_png(tmp_path, size):
+def test_save_figure_writes_the_pixels_of_matplotlibs_own_png(tmp_path, size, monkeypatch):
+    written, ours_writer = [], plots.write_png
+    monkeypatch.setattr(plots, "write_png", lambda *args, **kwargs: (written.append(args[0]),
+                                                                      ours_writer(*args, **kwargs))[1])
     plt = plots.pyplot()
     drawn = []
     for _ in range(2):
@@ -31,6 +36,7 @@ def test_save_figure_writes_the_pixels_of_matplotlibs_own_png(tmp_path, size):
         ax.legend(fontsize=8)
         drawn.append(fig)
     ours = plots.save_figure(drawn[0], tmp_path / "ours.png")
+    assert [Path(w) for w in written] == [tmp_path / "ours.png"]       # our writer wrote it, not Pillow
     plots.lay_out(drawn[1])
     drawn[1].savefig(tmp_path / "theirs.png", dpi=plots.DPI)
     plt.close(drawn[1])

@@ -36,6 +36,7 @@ def test_the_exit_status_is_kept_and_the_fmu_library_is_not_torn_down(foreign_fm
                           timeout=300, env={**os.environ, "LD_DEBUG": "files"})
     assert done.returncode == status, done.stderr[-3000:]
     assert "y = 2.0 needs a hard exit: True" in done.stdout           # stdout flushed
+    assert any("calling init" in line and "GainOffset" in line for line in done.stderr.splitlines())  # seen
     finalised = [line for line in done.stderr.splitlines() if "calling fini" in line]
     assert not [line for line in finalised if "GainOffset" in line]    # its destructors never ran
     assert ("an uncaught error" in done.stderr) == (how == "raise")
