@@ -9,15 +9,17 @@ equations. From Python::
     df = r.to_pandas()                                      # the columns of results.csv, "time" first
     fig = r.plot("plant.theta", "planner.theta_ref")        # a matplotlib Figure
     r.metrics["peak_tracking_error_rad"]                    # the dict that metrics.json holds
+    t = orchestrator.tune("star_multibody", trials=40, stop_time=3.0)   # PID gains by co-simulation, on Dask
+    t.best.gains, t.best.objective, t.baseline.objective
 
 The names below load on first use (PEP 562), so that importing the package, as the command line does,
 imports neither numpy nor fmpy nor matplotlib.
 """
 
-__all__ = ["run", "load_scenario", "builtin_scenarios", "Results", "Scenario", "ScenarioError",
+__all__ = ["run", "tune", "load_scenario", "builtin_scenarios", "Results", "Scenario", "ScenarioError",
            "InitialisationError", "FmuFileError", "CosimError"]
 
-_HOMES = {"run": "api", "load_scenario": "api", "builtin_scenarios": "api", "Results": "results",
+_HOMES = {"run": "api", "tune": "api", "load_scenario": "api", "builtin_scenarios": "api", "Results": "results",
           "Scenario": "system.scenario", "ScenarioError": "common.errors", "InitialisationError": "common.errors",
           "FmuFileError": "common.errors", "CosimError": "common.errors"}
 """Each public name's module, below this package."""

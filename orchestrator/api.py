@@ -15,7 +15,7 @@ from .system import scenario as scenarios
 from .system.load import load_scenario as load_scenario_file
 from .system.scenario import Scenario
 
-__all__ = ["run", "load_scenario", "builtin_scenarios"]
+__all__ = ["run", "tune", "load_scenario", "builtin_scenarios"]
 
 
 def builtin_scenarios() -> dict:
@@ -158,6 +158,79 @@ def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface
         exc.results = Results.of(exc.results, {}, *(memory.arrays() if memory is not None else ()))
         raise
     return Results.of(done, run_summary(metrics, done), *(memory.arrays() if memory is not None else ()))
+
+
+def tune(scenario=None, *, plant=None, plant_interface=None, trials=50, workers=None, scheduler=None,
+         stop_time=None, objective="peak", seed=None, trial_timeout=None, fmu_dir=FMU_DIR, out=None,
+         progress=False):
+    """Find the controller's gains by co-simulation on the plant FMU, as ``delta-cosim tune`` does.
+
+    Trial 0 is the scenario's own gains; the others are asked of optuna's TPE sampler, each a Dask task that
+    runs the nominal run and the robustness runs (``[tune] robustness``) on a worker. A trial is feasible when
+    every run completes, the robustness runs' objectives are within 3x the nominal's and the peak torque and
+    torque rate stay within ``[tune] max_torque`` and ``max_torque_rate`` (:mod:`orchestrator.tools.tune`).
+
+    Parameters
+    ----------
+    scenario : str, os.PathLike or None
+        A scenario TOML file or a built-in scenario's name (default: the paper's star); its ``[tune]`` table
+        names the controller instance, its gains, their bounds and the limits.
+    plant, plant_interface : str, optional
+        The plant FMU (a file or one of ours by name) and its interface, in place of the scenario's.
+    trials : int
+        Trials in all, trial 0 included.
+    workers, scheduler : optional
+        A LocalCluster of ``workers`` (default: the cores), or the address of a running Dask scheduler.
+    stop_time : float, optional
+        The tuned window's end, s (default: the scenario's stop time).
+    objective : {"peak", "rms", "iae"}
+        The largest |error| of any joint (rad), the largest per-joint rms error (rad), or the integral of
+        |error| over time summed over the joints (rad*s).
+    seed : int, optional
+        The sampler's seed; with one worker the trial sequence repeats.
+    trial_timeout : float, optional
+        s; a trial still running then is ended and infeasible (default: 20x the baseline's wall time).
+    fmu_dir : str or os.PathLike
+        Where our FMUs are built when needed.
+    out : str or os.PathLike, optional
+        Also write tune.csv, tune.json, tuned.toml and tune.png there (default: write nothing).
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    TuneResult
+        ``best`` and ``baseline`` (gains, objective), ``to_pandas()`` (the rows of tune.csv), ``plot()`` (a
+        Figure), ``scenario`` (the tuned Scenario) and ``summary`` (tune.json's data).
+
+    Raises
+    ------
+    ScenarioError
+        A bad argument or ``[tune]`` key (the message names it), a missing extra; nothing was run.
+
+    Examples
+    --------
+    >>> import orchestrator
+    >>> r = orchestrator.tune(trials=20, stop_time=2.0, seed=1)         # doctest: +SKIP
+    >>> r.best.gains["Kp[1]"], r.best.objective, r.baseline.objective    # doctest: +SKIP
+    """
+    from .tools.tune.command import check_timeout, require_optuna
+    from .tools.tune.problem import prepare_study
+    from .tools.tune.progress import TuneProgress
+    from .tools.tune.result import TuneResult
+    from .tools.tune.run import finish_study
+
+    check_timeout(trial_timeout)
+    require_optuna()
+    problem = prepare_study(scenario, plant=plant, plant_interface=plant_interface, trials=trials,
+                            stop_time=stop_time, objective=objective, seed=seed, fmu_dir=fmu_dir)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+                                or scheduler):
+        raise ScenarioError(f"workers = {workers!r}: a number >= 1 of local workers, without a scheduler",
+                            argument="workers")
+    study, data = finish_study(problem, out, workers, scheduler, trial_timeout, fmu_dir,
+                               TuneProgress(problem.trials, objective) if progress else None)
+    return TuneResult(study, data)
 
 
 class RowsObserver:

@@ -10,7 +10,10 @@ on the rows where both the reference's and the measurement's FMUs have fresh
 values. Rates are first differences of those samples divided by the producing FMU's
 step (a held signal then shows its true rate, not a spike); the reference jerk is
 the first difference of the reference acceleration. With one rate for every FMU
-that is every row.
+that is every row. The integral of the absolute tracking error (``iae_tracking_error_rad_s``,
+rad*s, per joint; ``delta-cosim tune --objective iae`` sums it over the joints) is the
+rectangle rule over those samples: |error| times the interval between two of them, for each
+sample after the first.
 """
 from __future__ import annotations
 
@@ -61,6 +64,19 @@ class _Rms:
     @property
     def value(self):
         return np.sqrt(self.sum / self.count) if self.count else np.zeros_like(self.sum)
+
+
+class _Integral:
+    """Running integral of |x| over time per column: the sum of |x| times the sample interval ``dt`` (s),
+    rectangle rule, one rectangle per sample after the first (a run of n + 1 samples spans n intervals)."""
+
+    def __init__(self, width, dt):
+        self.value, self.dt, self.first = np.zeros(width), dt, True
+
+    def add(self, x):
+        if len(x):
+            self.value += np.sum(np.abs(x[1:] if self.first else x), axis=0) * self.dt
+            self.first = False
 
 
 class _PeakRate:
@@ -166,6 +182,7 @@ class MetricsObserver(RunMetrics):
         self._every = {"error": self._ratio(spec["reference"], spec["measured"]), "tau": self._ratio(spec["torque"]),
                        "acc": self._ratio(spec.get("reference_acceleration", spec["reference"])),
                        "path": self._ratio(spec.get("reference_position", [spec["reference"]])[0])}
+        self._error_iae = _Integral(width, self._every["error"] * self.step_size)
 
     def chunk(self, k, t, rows):
         fresh = {key: rows if every == 1 else rows[k % every == 0] for key, every in self._every.items()}
@@ -173,6 +190,7 @@ class MetricsObserver(RunMetrics):
         tau = fresh["tau"][:, self._tau]
         self._error_peak.add(error)
         self._error_rms.add(error)
+        self._error_iae.add(error)
         self._tau_peak.add(tau)
         self._tau_rms.add(tau)
         self._tau_rate.add(tau)
@@ -190,6 +208,7 @@ class MetricsObserver(RunMetrics):
             "mode": self.mode,
             "peak_tracking_error_rad": self._error_peak.value.tolist(),
             "rms_tracking_error_rad": self._error_rms.value.tolist(),
+            "iae_tracking_error_rad_s": self._error_iae.value.tolist(),
             "peak_torque_Nm": self._tau_peak.value.tolist(),
             "rms_torque_Nm": self._tau_rms.value.tolist(),
             "peak_torque_rate_Nm_per_s": self._tau_rate.value.tolist(),

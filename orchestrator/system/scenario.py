@@ -3,7 +3,9 @@
 A scenario names the FMUs (in Gauss-Seidel order), their parameters,
 connections and initial connections by variable name, the step and stop time,
 and which signals the metrics read. ``scenarios/star.toml`` is the paper's
-experiment and the default. Errors name the file, key and value.
+experiment and the default. An optional ``[tune]`` table is read by ``delta-cosim tune``
+alone (:mod:`orchestrator.tools.tune.spec`); every other command accepts it and ignores it.
+Errors name the file, key and value.
 """
 from __future__ import annotations
 
@@ -193,7 +195,10 @@ def _pairs(raw, key, source):
 
 def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed TOML document and build a :class:`Scenario`."""
-    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs"), source)
+    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs", "tune"),
+                source)
+    if not isinstance(data.get("tune", {}), dict):     # read by delta-cosim tune only; every other command ignores it
+        raise ScenarioError(f"{source}: [tune] must be a table, got {shown(data['tune'])}")
     master = data.get("master", {})
     _check_keys("[master]", master, ("start_time", "stop_time", "step_size", "loop_tolerance", "loop_iterations",
                                       "scheme"), source)

@@ -41,6 +41,58 @@ def _own_steps(scenario, instances, fmu_dir) -> list:
     return steps
 
 
+OUR_PLANTS = ("DeltaPlant", "DeltaPlantNative", "DeltaPlantNative3", "DeltaMultibody")
+"""The plants whose loop :func:`loop_at_start` models (the paper's lumped model, which each of them is or
+approximates)."""
+
+
+def loop_at_start(scenario, fmu_dir):
+    """(planner settings, PIDGains, the start pose theta0 (rad), the PID's step and the plant's (s)) of a
+    scenario with our planner and controller: what the loop analysis linearises."""
+    from components.kinematics import inverse_kinematics
+    from components.parameters import ParameterError
+    from components.pid import PIDGains
+    from components.planner import PlannerSettings
+
+    c = scenario.fmu("controller").parameters
+    h_pid, h_plant = _own_steps(scenario, ("controller", "plant"), fmu_dir)
+    try:
+        settings = PlannerSettings.from_parameters(scenario.fmu("planner").parameters)
+        default = PIDGains()
+        gains = PIDGains(*(tuple(c.get(f"{name}[{i}]", d) for i, d in zip((1, 2, 3), getattr(default, name)))
+                           for name in ("Kp", "Ki", "Kd")), sample_time=h_pid)
+    except ParameterError as exc:
+        raise ScenarioError(f"{scenario.source}: {exc}") from None
+    theta0 = inverse_kinematics(settings.robot, settings.waypoint_array()[0])
+    return settings, gains, theta0, h_pid, h_plant
+
+
+def predicted_margins(scenario, fmu_dir):
+    """The margins ``analyze`` predicts for the scenario's gains on our model at the start pose, where the
+    planner, the controller and the plant are ours (else None): per joint the sampled loop's gain margin and
+    phase margin (deg), the same with one sample of delay, and the coupled 3x3 loop's largest |pole| without
+    and with that delay (< 1: stable)."""
+    import warnings
+
+    from components.analysis import analyse_pid, coupled_pole_radius
+
+    models = {s.name: s.model for s in scenario.fmus}
+    if (models.get("planner"), models.get("controller")) != ("DeltaPlanner", "DeltaController") \
+            or models.get("plant") not in OUR_PLANTS:
+        return None
+    settings, gains, theta0, _, h_plant = loop_at_start(scenario, fmu_dir)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loops = analyse_pid(settings.robot, gains, theta0, h_plant)
+        radius = coupled_pole_radius(settings.robot, gains, theta0, h_plant)
+        delayed = coupled_pole_radius(settings.robot, gains, theta0, h_plant, delayed=True)
+    return {"sampled_gain_margin": [lp.sampled_gain_margin for lp in loops],
+            "sampled_phase_margin_deg": [lp.sampled_phase_margin_deg for lp in loops],
+            "delayed_gain_margin": [lp.delayed_gain_margin for lp in loops],
+            "delayed_phase_margin_deg": [lp.delayed_phase_margin_deg for lp in loops],
+            "coupled_pole_radius": radius, "coupled_pole_radius_delayed": delayed}
+
+
 def cmd_analyze(args) -> None:
     """Each joint's loop (continuous, sampled, and with the one sample of delay of a Jacobi master) and the
     coupled 3x3 sampled loop at the start pose, the plan and its peaks: printed, then analysis.json and
@@ -50,27 +102,14 @@ def cmd_analyze(args) -> None:
     import numpy as np
 
     from components.analysis import analyse_pid, coupled_pole_radius
-    from components.kinematics import inverse_kinematics
     from components.limits import measure_peaks
-    from components.parameters import ParameterError
-    from components.pid import PIDGains
-    from components.planner import PlannerSettings
 
     from ..outputs.plots import bode_plot
     from ..system.load import load_scenario
 
     scenario = load_scenario(args.scenario)
-    c = scenario.fmu("controller").parameters
-    h_pid, h_plant = _own_steps(scenario, ("controller", "plant"), args.fmu_dir)
-    try:
-        settings = PlannerSettings.from_parameters(scenario.fmu("planner").parameters)
-        default = PIDGains()
-        gains = PIDGains(*(tuple(c.get(f"{name}[{i}]", d) for i, d in zip((1, 2, 3), getattr(default, name)))
-                           for name in ("Kp", "Ki", "Kd")), sample_time=h_pid)
-    except ParameterError as exc:
-        raise ScenarioError(f"{scenario.source}: {exc}") from None
+    settings, gains, theta0, h_pid, h_plant = loop_at_start(scenario, args.fmu_dir)
     robot = settings.robot
-    theta0 = inverse_kinematics(robot, settings.waypoint_array()[0])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         loops = analyse_pid(robot, gains, theta0, h_plant)

@@ -228,7 +228,7 @@ BAD_SCENARIOS = {
     "1e400": (STAR.replace("speed = 0.08", "speed = 1e400").encode(), "speed = 1e400: the number overflows"),
     "not TOML": (STAR.replace("[master]", "[master", 1).encode(), "not valid TOML"),
 }
-COMMANDS = ("run", "compare", "analyze", "export-ssp", "sweep")
+COMMANDS = ("run", "compare", "analyze", "export-ssp", "sweep", "tune")
 
 
 def _command(command, scenario, tmp_path, fmu_dir):
@@ -236,6 +236,9 @@ def _command(command, scenario, tmp_path, fmu_dir):
         spec = tmp_path / "spec.toml"
         spec.write_text(f'scenario = {json.dumps(str(scenario))}\nstop_time = 0.01\n[grid]\n"planner.speed" = [0.08]\n')
         return ["sweep", str(spec), "--out", str(tmp_path / "out"), "--fmu-dir", fmu_dir, "--workers", "1"]
+    if command == "tune":
+        return ["tune", str(scenario), "--trials", "2", "--stop-time", "0.01", "--workers", "1",
+                "--out", str(tmp_path / "out"), "--fmu-dir", fmu_dir]
     out = ["--out", str(tmp_path / ("out.ssp" if command == "export-ssp" else "out"))]
     stop = [] if command == "analyze" else ["--stop-time", "0.01"]
     return [command, str(scenario), *out, *stop, "--fmu-dir", fmu_dir]

@@ -25,12 +25,12 @@ _HOMES = {"check": "checks", "check_fmus": "checks",
           "PLOTTED": "plot", "sweep_plot": "plot",
           "SweepProgress": "progress",
           "CSV_NAME": "run", "PLOT_NAME": "run", "RUNS_DIR": "run", "SweepFailed": "run",
-          "default_workers": "run", "require_dask": "run", "run_sweep": "run",
-          "Prepared": "runs", "prepare": "runs", "run_document": "runs",
+          "dask_client": "run", "default_workers": "run", "task_failure": "run", "require_dask": "run", "run_sweep": "run",
+          "Prepared": "runs", "file_document": "runs", "prepare": "runs", "ship_files": "runs", "run_document": "runs",
           "RANDOM_KEYS": "spec", "SPEC_KEYS": "spec", "Choices": "spec", "Run": "spec", "SweepSpec": "spec",
           "Uniform": "spec", "expand": "spec",
           "SweepTable": "table", "flatten_metrics": "table",
-          "RUNNER": "task", "crash": "task", "run_main": "task", "run_task": "task",
+          "RUNNER": "task", "crash": "task", "one_line": "task", "write_fmus": "task", "run_main": "task", "run_task": "task",
           "toml_text": "toml_writer"}
 """Each public name of the package: the module that holds it."""
 

@@ -3,6 +3,7 @@ files it writes into its folder (:data:`CSV_NAME`, :data:`PLOT_NAME`, :data:`RUN
 imports Dask (the ``sweep`` extra), and only inside its functions."""
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from pathlib import Path
@@ -42,16 +43,17 @@ def default_workers() -> int:
     return CPU_COUNT
 
 
-def run_sweep(prepared: Prepared, out_dir, workers=None, scheduler=None, stream=None) -> SweepTable:
-    """Run every run on Dask and write sweep.csv (as runs finish), runs/<index>.toml and sweep.png into ``out_dir``.
-
-    ``scheduler``: the address of an existing Dask cluster (tcp://host:8786); else a LocalCluster of
+@contextlib.contextmanager
+def dask_client(workers=None, scheduler=None):
+    """A Dask client for the tasks of a sweep, a study (:mod:`orchestrator.tools.tune`) or a fit: connected to
+    ``scheduler``, the address of an existing cluster (tcp://host:8786; one that cannot be reached is a
+    ScenarioError about the ``scheduler`` argument, before anything is written), else to a LocalCluster of
     ``workers`` single-thread workers (default: the cores) in this process. Threads, not processes: a task
-    only waits for the run's own process, so in-process workers start at once and isolate nothing less.
-    """
+    only waits for the process that does its work, so in-process workers start at once and isolate nothing
+    less. The client, and the local cluster, are closed on leaving."""
     import logging
 
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, LocalCluster
 
     if scheduler:   # connect first: a scheduler that is not there is refused before anything is written
         cluster = None
@@ -65,6 +67,28 @@ def run_sweep(prepared: Prepared, out_dir, workers=None, scheduler=None, stream=
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def task_failure(exc: BaseException) -> str:
+    """A Dask task that failed itself (its worker died, or lacks our package), not the work it ran, as a
+    status line."""
+    message = " ".join(str(exc).split()) or type(exc).__name__
+    return f"the Dask task failed: {type(exc).__name__}: {message}"
+
+
+def run_sweep(prepared: Prepared, out_dir, workers=None, scheduler=None, stream=None) -> SweepTable:
+    """Run every run on Dask and write sweep.csv (as runs finish), runs/<index>.toml and sweep.png into ``out_dir``.
+
+    ``scheduler``, ``workers``: where the runs go (:func:`dask_client`).
+    """
+    from distributed import as_completed
+
+    with dask_client(workers, scheduler) as client:
         out = Path(out_dir)
         (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
         width = len(str(max(len(prepared.runs) - 1, 0)))
@@ -82,14 +106,8 @@ def run_sweep(prepared: Prepared, out_dir, workers=None, scheduler=None, stream=
             try:
                 result = future.result()
             except Exception as exc:   # the task itself failed (e.g. its worker died, or lacks our package)
-                message = " ".join(str(exc).split()) or type(exc).__name__
-                result = {"status": f"the Dask task failed: {type(exc).__name__}: {message}", "exit_code": None,
-                          "metrics": None, "wall_time_s": None}
+                result = {"status": task_failure(exc), "exit_code": None, "metrics": None, "wall_time_s": None}
             table.add(run, result)
             progress(run.index, result["status"])
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
     sweep_plot(table, prepared.kinds, out / PLOT_NAME)
     return table

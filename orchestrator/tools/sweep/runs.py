@@ -15,7 +15,7 @@ from .checks import check, check_fmus
 from .spec import Run, SweepSpec, expand
 
 
-def _file_document(scenario_path: Path) -> dict:
+def file_document(scenario_path: Path) -> dict:
     """The scenario file as data (already checked by load_scenario), FMU paths made absolute."""
     doc = read_toml(scenario_path, "scenario file")
     for table in doc.get("fmus", {}).values():
@@ -23,6 +23,25 @@ def _file_document(scenario_path: Path) -> dict:
         if fmu not in BUILT_IN and not Path(fmu).is_absolute():
             table["fmu"] = str((Path(scenario_path).parent / fmu).resolve())
     return doc
+
+
+def ship_files(scenario, built: dict, local: dict) -> tuple:
+    """What the tasks of ``scenario`` get instead of this machine's files: ({file name: bytes} of every FMU
+    file, the scenario document ``local`` with each FMU named by its file name there). ``built``: {name: path}
+    of our FMUs; our FMUs travel as ``<name>.fmu``, the others as ``file<n>_<their name>``."""
+    files, shipped_name = {}, {}
+    for spec in scenario.fmus:
+        if spec.fmu in BUILT_IN:
+            files[f"{spec.fmu}.fmu"] = Path(built[spec.fmu]).read_bytes()
+        elif spec.fmu not in shipped_name:
+            shipped_name[spec.fmu] = f"file{len(shipped_name) + 1}_{Path(spec.fmu).name}"
+            files[shipped_name[spec.fmu]] = Path(spec.fmu).read_bytes()
+    document = copy.deepcopy(local)
+    for name, table in document["fmus"].items():
+        path = scenario.fmu(name).fmu
+        if path in shipped_name:
+            table["fmu"] = shipped_name[path]
+    return files, document
 
 
 def run_document(base: dict, run: Run, stop_time=None) -> dict:
@@ -60,19 +79,8 @@ def prepare(spec: SweepSpec, fmu_dir) -> Prepared:
     where = {s.name: Path(built[s.fmu]) if s.fmu in built else Path(s.fmu) for s in scenario.fmus}
     check_fmus(scenario, where)
     base, kinds = check(spec, scenario, where)
-    local = _file_document(spec.scenario) if scenario_kind(spec.scenario) == "toml" else scenario_document(scenario)
-    files, shipped_name = {}, {}
-    for spec_ in scenario.fmus:
-        if spec_.fmu in BUILT_IN:
-            files[f"{spec_.fmu}.fmu"] = Path(built[spec_.fmu]).read_bytes()
-        elif spec_.fmu not in shipped_name:
-            shipped_name[spec_.fmu] = f"file{len(shipped_name) + 1}_{Path(spec_.fmu).name}"
-            files[shipped_name[spec_.fmu]] = Path(spec_.fmu).read_bytes()
-    shipped_base = copy.deepcopy(local)
-    for name, table in shipped_base["fmus"].items():
-        path = scenario.fmu(name).fmu
-        if path in shipped_name:
-            table["fmu"] = shipped_name[path]
+    local = file_document(spec.scenario) if scenario_kind(spec.scenario) == "toml" else scenario_document(scenario)
+    files, shipped_base = ship_files(scenario, built, local)
     runs = [Run(r.index, r.sample, {n: float(v) if kinds[n] == "Real" else v for n, v in r.values.items()})
             for r in expand(spec)]   # a Real given as 1 is 1.0
     documents, shipped = [], []

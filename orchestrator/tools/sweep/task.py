@@ -23,13 +23,19 @@ RUNNER = __spec__.parent
 """The module a run's process runs (``python -m``): this package, whose ``__main__`` calls :func:`run_main`."""
 
 
-def _one_line(text: str) -> str:
+def one_line(text: str) -> str:
     """A run's error as one line: the first line of the message, and the FMU's own first error, if logged."""
     lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
     if not lines:
         return ""
     logged = next((ln for ln in lines[1:] if ln.startswith(("[ERROR]", "[FATAL]"))), None)
     return lines[0] + (f" -- {logged.split(']', 1)[1].strip()}" if logged else "")
+
+
+def write_fmus(folder: Path, fmus: dict) -> None:
+    """The FMU files a task is shipped (``fmus``: {file name: bytes}) written into ``folder``."""
+    for name, data in fmus.items():
+        (Path(folder) / name).write_bytes(data)
 
 
 def crash(code: int, stderr: str) -> str:
@@ -59,8 +65,7 @@ def run_task(index: int, document: dict, fmus: dict, timeout=None) -> dict:
 
     folder = Path(temporary_folder(f"delta-sweep-{index}-"))
     try:
-        for name, data in fmus.items():
-            (folder / name).write_bytes(data)
+        write_fmus(folder, fmus)
         scenario = folder / "scenario.toml"
         scenario.write_text(toml_text(document))
         out = folder / "out"
@@ -79,7 +84,7 @@ def run_task(index: int, document: dict, fmus: dict, timeout=None) -> dict:
         elif code == 0 and (out / "metrics.json").is_file():
             status, metrics = "ok", json.loads((out / "metrics.json").read_text())
         elif (out / "error.txt").is_file():
-            status = _one_line((out / "error.txt").read_text()) or crash(code, stderr)
+            status = one_line((out / "error.txt").read_text()) or crash(code, stderr)
         else:
             status = crash(code, stderr)
         if code == 0 and status != "ok":
