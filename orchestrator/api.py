@@ -201,7 +201,9 @@ def tune(scenario=None, *, plant=None, plant_interface=None, trials=50, workers=
     -------
     TuneResult
         ``best`` and ``baseline`` (gains, objective), ``to_pandas()`` (the rows of tune.csv), ``plot()`` (a
-        Figure), ``scenario`` (the tuned Scenario) and ``summary`` (tune.json's data).
+        Figure), ``scenario`` (the tuned Scenario) and ``summary`` (tune.json's data). Ctrl-C ends the study
+        and returns what it found so far, with ``interrupted`` True (KeyboardInterrupt only when no trial had
+        finished).
 
     Raises
     ------

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+import tempfile
 import tomllib
 import warnings
 from pathlib import Path
@@ -20,7 +21,8 @@ from orchestrator.system.scenario import DEFAULT_SCENARIO
 pytest.importorskip("distributed")
 pytest.importorskip("optuna")
 
-HEAVY = "[fmus.plant.parameters]\npayload = 1.0\n"   # kg: the paper's gains track it poorly
+HEAVY = "[fmus.plant.parameters]\npayload = 1.0\n[tune]\nrobustness = [\"gain\", \"delay\"]\n"   # 1 kg: the paper's gains
+                                                                                     # track it poorly
 UNSTABLE = 1e5        # N*m/rad on joint 1: drives the robot out of its workspace within 0.1 s
 
 
@@ -79,7 +81,7 @@ def test_tuned_toml_run_over_the_window_gives_the_best_objective(heavy_study, fm
     assert tuned["master"]["stop_time"] == 10.0                    # the scenario's own, not the window's
     assert tuned["fmus"]["plant"]["parameters"]["payload"] == 1.0
     assert tuned["fmus"]["controller"]["parameters"] == data["best"]["gains"]
-    assert "tune" in tuned or "tune" not in tomllib.loads((tmp / "heavy.toml").read_text())
+    assert tuned["tune"] == {"robustness": ["gain", "delay"]}     # kept as the scenario has it
     run_out = tmp / "rerun"
     window = data["window"]["stop_time_s"]
     assert main(["run", str(out / "tuned.toml"), "--stop-time", str(window), "--out", str(run_out),
@@ -95,6 +97,7 @@ def test_trials_on_two_workers_overlap_in_time(heavy_study):
     assert data["workers"] == 2
     assert overlapping >= len(spans) // 3, spans
     assert len({r["worker"] for r in rows}) == 2
+    assert not _hosts_under(tempfile.gettempdir())             # the study ended its hosts
 
 
 def test_a_torque_rate_limit_holds_and_costs_trials_that_would_be_better(tmp_path, fmu_dir):
@@ -296,3 +299,70 @@ def test_iae_is_the_integral_of_the_absolute_tracking_error(fmu_dir):
     expected = np.sum(error[1:], axis=0) * 5e-4
     assert np.allclose(r.metrics["iae_tracking_error_rad_s"], expected, rtol=1e-12, atol=0)
     assert min(expected) > 0
+
+
+def test_a_plant_file_elsewhere_and_a_partly_tuned_vector_carry_into_tuned_toml(tmp_path, fmu_paths, fmu_dir):
+    """The plant by a relative path from the scenario's folder, the controller's Kp given whole and only Kp[2]
+    tuned: every trial and tuned.toml keep Kp[1] and Kp[3], and tuned.toml, written elsewhere, runs from a third
+    folder with its paths rewritten."""
+    import shutil
+
+    (tmp_path / "fmus").mkdir()
+    shutil.copy(fmu_paths["DeltaPlant"], tmp_path / "fmus" / "vendor_plant.fmu")
+    (tmp_path / "scen").mkdir()
+    text = DEFAULT_SCENARIO.read_text().replace('fmu = "DeltaPlant"', 'fmu = "../fmus/vendor_plant.fmu"')
+    scenario = tmp_path / "scen" / "s.toml"
+    scenario.write_text(text + '\n[fmus.controller.parameters]\nKp = [100.0, 110.0, 120.0]\n'
+                               '[tune]\ngains = ["Kp[2]"]\nrobustness = []\n')
+    out = tmp_path / "a" / "b" / "out"
+    rows, data = _tune([scenario, "--trials", 4, "--workers", 1, "--stop-time", 0.2, "--seed", 1], fmu_dir, out)
+    assert [list(r)[1:2] for r in rows][0] == ["Kp[2]"] and rows[0]["Kp[2]"] == "110.0"
+    assert len({r["Kp[2]"] for r in rows}) == 4
+    tuned = tomllib.loads((out / "tuned.toml").read_text())
+    params = tuned["fmus"]["controller"]["parameters"]
+    assert params["Kp[1]"] == 100.0 and params["Kp[3]"] == 120.0 and params["Kp[2]"] == data["best"]["gains"]["Kp[2]"]
+    assert tuned["fmus"]["plant"]["fmu"] == "../../../fmus/vendor_plant.fmu"
+    elsewhere = tmp_path / "c"
+    elsewhere.mkdir()
+    cwd = os.getcwd()
+    try:
+        os.chdir(elsewhere)
+        assert main(["run", str(out / "tuned.toml"), "--stop-time", "0.2", "--out", "rerun", "--fmu-dir", fmu_dir]) == 0
+    finally:
+        os.chdir(cwd)
+    metrics = json.loads((elsewhere / "rerun" / "metrics.json").read_text())
+    assert abs(max(metrics["peak_tracking_error_rad"]) - data["best"]["objective"]) <= 1e-12
+
+
+def _space(fmu_paths, table, own=None):
+    from orchestrator.fmi.files import read_fmu_file
+    from orchestrator.tools.tune.spec import TuneSpec, gain_space
+
+    variables = {v.name: v for v in read_fmu_file(fmu_paths["DeltaController"])[0].modelVariables}
+    return gain_space(TuneSpec.parse(table, "s.toml"), variables, own or {}, "s.toml")
+
+
+def test_the_search_space_per_joint_or_shared_log_or_linear(fmu_paths):
+    from orchestrator.common.errors import ScenarioError
+
+    joint = _space(fmu_paths, {"per_joint": True, "bounds": {"Ki": [0.0, 50.0], "Kd[2]": [1.0, 2.0]}})
+    assert [g.name for g in joint] == [f"{k}[{i}]" for k in ("Kp", "Ki", "Kd") for i in (1, 2, 3)]
+    by = {g.name: g for g in joint}
+    assert (by["Kp[3]"].low, by["Kp[3]"].high, by["Kp[3]"].log) == (70.0 / 20, 70.0 * 20, True)
+    assert (by["Ki[2]"].low, by["Ki[2]"].high, by["Ki[2]"].log) == (0.0, 50.0, False)
+    assert (by["Kd[2]"].low, by["Kd[2]"].high, by["Kd[1]"].high) == (1.0, 2.0, 200.0)
+    shared = _space(fmu_paths, {}, {"Kd[1]": 0.0, "Kd[2]": 4.0, "Kd[3]": 0.0})
+    assert [(g.name, g.elements) for g in shared][2] == ("Kd", ("Kd[1]", "Kd[2]", "Kd[3]"))
+    assert (shared[0].low, shared[0].high) == (70.0 / 20, 75.0 * 20)
+    assert (shared[2].low, shared[2].high, shared[2].log) == (0.0, 80.0, False)
+    with pytest.raises(ScenarioError, match=r"bounds.Kd\[2\]: with per_joint = false"):
+        _space(fmu_paths, {"bounds": {"Kd[2]": [1.0, 2.0]}})
+
+
+def test_a_baseline_outside_its_log_bounds_is_run_and_not_told(tmp_path, fmu_dir):
+    scenario = _scenario(tmp_path, "zero", "[fmus.controller.parameters]\nKd = [0.0, 0.0, 0.0]\n"
+                                           "[tune]\nbounds = { Kd = [0.1, 50.0] }\nrobustness = []\n")
+    rows, data = _tune([scenario, "--trials", 3, "--workers", 1, "--stop-time", 0.2, "--seed", 1], fmu_dir,
+                       tmp_path / "out")
+    assert rows[0]["Kd[1]"] == "0.0" and rows[0]["status"] == "ok"
+    assert len(rows) == 3 and all(0.1 <= float(r["Kd[2]"]) <= 50.0 for r in rows[1:])

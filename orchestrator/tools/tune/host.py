@@ -33,8 +33,8 @@ TRACE_POINTS = 1000
 
 
 class ErrorTrace:
-    """An observer that keeps |reference - measured| (rad), the largest of any joint, on every row where both are
-    fresh, for tune.png (:meth:`buckets`). ``columns``: (reference columns, measured columns) of the row."""
+    """An observer that keeps |reference - measured| (rad), the largest of any joint, on every row (a held value
+    where an FMU steps slower than the master), for tune.png (:meth:`buckets`)."""
 
     def __init__(self, spec: dict):
         self.spec, self.times, self.errors = spec, [], []
@@ -85,6 +85,9 @@ def run_one(document: dict, folder: Path, label: str, trace: bool = False) -> di
     except (ScenarioError, FmuFileError) as exc:     # e.g. the controller refused a gain at initialisation
         out["status"] = one_line(str(exc)) or type(exc).__name__
         return out
+    except Exception as exc:   # anything else is this run's failure too, not the end of the host
+        out["status"] = f"unexpected error in the run: {type(exc).__name__}: {one_line(str(exc))}"
+        return out
     out["metrics"] = run_summary(metrics, results)
     out["loop_s"] = results.wall_time_s
     if traced is not None:
@@ -99,11 +102,27 @@ def serve(request: dict, folder: Path) -> dict:
     return {"runs": runs, "host_s": time.perf_counter() - t0, "pid": os.getpid()}
 
 
+def _leave_with_parent(every: float = 1.0) -> None:
+    """End this process, whatever it is doing, once the process that started it is gone (a worker that died
+    while an FMU hangs would otherwise leave it running): a thread that looks every ``every`` s."""
+    import threading
+
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
 def host_main(argv=None) -> int:
     """The host's process: requests from stdin, answers on the stdout it was started with. Anything else that
     writes to stdout (an FMU's own print, C code included) goes to stderr instead, so an answer is never
     interleaved with it."""
     (folder,) = sys.argv[1:] if argv is None else argv
+    _leave_with_parent()
     answers = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)
     sys.stdout = sys.stderr

@@ -72,9 +72,10 @@ class Problem:
         return {e: v for g in self.space for e, v in g.values(params[g.name]).items()}
 
     def baseline_params(self):
-        """The baseline as the study's params, or None where the search cannot hold it (a shared gain whose
-        elements differ in the scenario)."""
-        if any(len(set(g.baseline)) > 1 for g in self.space):
+        """The baseline as the study's params, or None where the search cannot hold it: a shared gain whose
+        elements differ in the scenario, or a value outside its gain's bounds (trial 0 is then run all the same,
+        and not told to the sampler)."""
+        if any(len(set(g.baseline)) > 1 or not g.low <= g.baseline[0] <= g.high for g in self.space):
             return None
         return {g.name: g.baseline[0] for g in self.space}
 
@@ -121,10 +122,10 @@ def prepare_study(scenario=None, *, plant=None, plant_interface=None, trials=50,
     if spec.controller not in instances:
         raise ScenarioError(f"{source}: [tune].controller = {spec.controller!r} is not an FMU instance of the "
                             f"scenario (it has {', '.join(instances)})")
-    for key in ("reference", "measured"):
+    for key in ("reference", "measured", "torque"):
         if key not in chosen.metrics:
             raise ScenarioError(f"{source}: [metrics] {key} is needed: the objective is the tracking error between "
-                                f"[metrics] reference and measured")
+                                f"[metrics] reference and measured, the torque limits read [metrics] torque")
     built = built_fmus(fmu_dir, chosen)
     where = {s.name: Path(built[s.fmu]) if s.fmu in built else Path(s.fmu) for s in chosen.fmus}
     check_fmus(chosen, where)

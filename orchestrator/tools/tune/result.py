@@ -19,10 +19,11 @@ class Found:
 class TuneResult:
     """A finished study: ``best`` and ``baseline`` (:class:`Found`; ``best`` None when no trial was feasible),
     ``scenario`` (the Scenario with the best gains, the scenario's own stop time), ``summary`` (tune.json's
-    data), :meth:`to_pandas` (the rows of tune.csv) and :meth:`plot` (tune.png's Figure)."""
+    data), :meth:`to_pandas` (the rows of tune.csv) and :meth:`plot` (tune.png's Figure). ``interrupted``: Ctrl-C
+    ended the study early; what it holds is the trials that finished before."""
 
     def __init__(self, study, summary: dict):
-        self.study, self.summary = study, summary
+        self.study, self.summary, self.interrupted = study, summary, study.interrupted
         found = lambda t: Found(dict(t.values), t.outcome.objective, t.number, t.outcome.status)  # noqa: E731
         self.baseline = found(study.baseline)
         self.best = found(study.best) if study.best is not None else None

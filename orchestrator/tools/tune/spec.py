@@ -174,6 +174,9 @@ def gain_space(spec: TuneSpec, variables: dict, own: dict, where: str) -> tuple:
         if key not in tuned:
             raise ScenarioError(f"{where}: [tune].bounds.{key}: {key!r} is not a tuned gain (tuned: "
                                 f"{list(spec.gains)})")
+        if not spec.per_joint and key not in elements_of:
+            raise ScenarioError(f"{where}: [tune].bounds.{key}: with per_joint = false the elements of "
+                                f"{_base(key)!r} share one value: bound {_base(key)!r}, or set per_joint = true")
 
     def baseline(e):
         value = own.get(e, variables[e].start)

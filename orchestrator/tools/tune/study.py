@@ -3,7 +3,9 @@
 is told back, with its constraints, as trials end.
 
 * Trial 0 is the scenario's own gains, the baseline, run first and alone: its peak torque sets the default
-  ``max_torque`` (1.5x), its wall time the default time-out of a trial (20x).
+  ``max_torque`` (1.5x), its wall time the default time-out of a trial (20x). A baseline whose nominal run
+  failed sets neither: then no torque limit applies unless given, and the time-out is 20x the wall time of
+  the first trial whose nominal run completed (none until then).
 * Then as many trials are in flight as the cluster has worker threads; the sampler's ``constant_liar`` keeps
   trials asked while others run from all landing in one place. With one worker a trial is asked only once the
   one before it is told, so a fixed seed repeats the sequence exactly.
@@ -105,9 +107,11 @@ def run_study(problem: Problem, workers=None, scheduler=None, trial_timeout=None
         [fmus] = client.scatter([problem.fmus], broadcast=True)
         started = time.time()
 
+        token = f"{problem.fmus_key[:16]}-{os.getpid()}-{time.time_ns()}"    # this study's hosts
+
         def submit(number, asked, values, timeout):
             runs = trial_runs(problem.shipped, spec.controller, values, spec.robustness, problem.stop_time)
-            future = client.submit(trial_task, number, runs, fmus, problem.fmus_key, timeout, pure=False,
+            future = client.submit(trial_task, number, runs, fmus, token, timeout, pure=False,
                                    key=f"delta-cosim-trial-{number}-{os.getpid()}-{time.time_ns()}")
             return future, (number, asked, values)
 
@@ -118,7 +122,10 @@ def run_study(problem: Problem, workers=None, scheduler=None, trial_timeout=None
                 return {"status": task_failure(exc), "runs": [], "start": None, "end": None, "wall_time_s": None}
 
         def finish(number, asked, values, answer, limits):
+            nonlocal timeout
             outcome = evaluate(answer, problem.objective, spec.robustness, limits)
+            if timeout is None and outcome.objective is not None and answer.get("wall_time_s"):
+                timeout = TIMEOUT_FACTOR * answer["wall_time_s"]     # the first trial whose nominal run completed
             _tell(study, asked, outcome)
             trial = Trial(number, values, outcome, answer)
             done.append(trial)
@@ -136,7 +143,6 @@ def run_study(problem: Problem, workers=None, scheduler=None, trial_timeout=None
             first = evaluate(answer, problem.objective, spec.robustness, Limits(None, None))
             if spec.max_torque is None and first.values["peak_torque_Nm"] is not None:
                 limits = Limits(BASELINE_TORQUE_FACTOR * first.values["peak_torque_Nm"], spec.max_torque_rate)
-            timeout = trial_timeout or (TIMEOUT_FACTOR * answer["wall_time_s"] if answer.get("wall_time_s") else None)
             finish(0, asked, values, answer, limits)
             pending, number = as_completed(), 1
             meta = {}
@@ -159,10 +165,10 @@ def run_study(problem: Problem, workers=None, scheduler=None, trial_timeout=None
             interrupted = True
         finally:
             try:
-                client.run(close_hosts, interrupted)
-            except BaseException:   # a worker gone: its hosts went with it (they read EOF when it dies)
+                client.run(close_hosts, token, interrupted)
+            except BaseException:   # a worker gone: its hosts went with it (they leave with their parent)
                 pass
-            close_hosts(interrupted)
+            close_hosts(token, interrupted)
     done.sort(key=lambda t: t.number)
     if not done:
         raise KeyboardInterrupt

@@ -27,8 +27,12 @@ from ..sweep.task import crash, write_fmus
 from .host import HOST
 
 _HOSTS = {}
-"""{(worker thread, the FMU set's key): Host} of this process."""
+"""{(worker thread, study): Host} of this process."""
+_CLOSED = set()
+"""The studies whose hosts :func:`close_hosts` has ended: a task of theirs that starts later starts none."""
 _LOCK = threading.Lock()
+LOG_TAIL = 8192
+"""Bytes of a host's stderr read to say how it ended."""
 
 
 class HostGone(Exception):
@@ -74,8 +78,13 @@ class Host:
 
     def _gone(self) -> str:
         code = self.proc.wait()
-        self.log.seek(0)
-        return crash(code, self.log.read())
+        try:
+            size = self.log.seek(0, os.SEEK_END)
+            self.log.seek(max(size - LOG_TAIL, 0))
+            said = self.log.read()
+        except (OSError, ValueError):      # closed meanwhile (the study ended): say what the exit says
+            said = ""
+        return crash(code, said)
 
     def close(self, kill: bool = False) -> None:
         """End the process (EOF on its stdin; ``kill``: SIGKILL to its process group) and remove its folder."""
@@ -96,18 +105,21 @@ class Host:
             remove_folder(str(self.folder))
 
 
-def hosts() -> list:
-    """The host processes of this process (:class:`Host`), one per worker thread and FMU set."""
+def hosts(study: str = None) -> list:
+    """The host processes of this process (:class:`Host`), one per worker thread and study; of ``study`` only,
+    if given."""
     with _LOCK:
-        return list(_HOSTS.values())
+        return [h for (_, s), h in _HOSTS.items() if study is None or s == study]
 
 
-def close_hosts(kill: bool = False) -> int:
-    """End every host process of this process (each worker's; ``kill``: at once, not after the request it is on);
-    returns how many there were."""
+def close_hosts(study: str = None, kill: bool = False) -> int:
+    """End the host processes of ``study`` (None: every one) in this process (``kill``: at once, not after the
+    request each is on); a task of that study that starts later starts none. Returns how many were ended."""
     with _LOCK:
-        hosts = list(_HOSTS.values())
-        _HOSTS.clear()
+        if study is not None:
+            _CLOSED.add(study)
+        ended = [slot for slot in _HOSTS if study is None or slot[1] == study]
+        hosts = [_HOSTS.pop(slot) for slot in ended]
     for host in hosts:
         host.close(kill)
     return len(hosts)
@@ -116,37 +128,45 @@ def close_hosts(kill: bool = False) -> int:
 atexit.register(close_hosts)
 
 
-def _host_for(fmus: dict, key: str) -> tuple:
-    """(this worker thread's host for the FMU set ``key``, whether it was started now)."""
-    slot = (threading.get_ident(), key)
+def _host_for(fmus: dict, study: str) -> tuple:
+    """(slot, this worker thread's host for ``study``, whether it was started now); (slot, None, False) once the
+    study's hosts were closed. A host found dead is closed and replaced."""
+    slot = (threading.get_ident(), study)
     with _LOCK:
+        if study in _CLOSED:
+            return slot, None, False
         host = _HOSTS.get(slot)
     if host is not None and host.proc.poll() is None:
         return slot, host, False
+    if host is not None:
+        host.close(kill=True)
     host = Host(fmus)
     with _LOCK:
         _HOSTS[slot] = host
     return slot, host, True
 
 
-def trial_task(index: int, runs: list, fmus: dict, key: str, timeout=None) -> dict:
-    """The Dask task of trial ``index``: its ``runs`` ([{"label", "document", "trace"}], FMUs by file name)
-    answered by this worker's host (started with the FMU files ``fmus``, {file name: bytes}, whose set ``key``
-    names), at most ``timeout`` s.
+def trial_task(index: int, runs: list, fmus: dict, study: str, timeout=None) -> dict:
+    """The Dask task of trial ``index`` of ``study`` (a name unique to it): its ``runs`` ([{"label", "document",
+    "trace"}], FMUs by file name) answered by this worker's host for that study (started with the FMU files
+    ``fmus``, {file name: bytes}), at most ``timeout`` s.
 
     Returns {"index", "status" ("ok", or what ended the host), "runs" (the host's answer per run, [] when
     none), "start", "end" (wall clock, s since the epoch), "wall_time_s", "host_started", "worker"}. Never
     raises for a failed trial."""
     start, t0 = time.time(), time.perf_counter()
-    slot, host, started = _host_for(fmus, key)
+    slot, host, started = _host_for(fmus, study)
     status, answer = "ok", {"runs": []}
-    try:
-        answer = host.ask({"runs": runs}, timeout)
-    except TimeoutError as exc:
-        status = f"timed out: {exc}"
-    except HostGone as exc:
-        status = str(exc)
-    if status != "ok":
+    if host is None:
+        status = "not run: the study had ended"
+    else:
+        try:
+            answer = host.ask({"runs": runs}, timeout)
+        except TimeoutError as exc:
+            status = f"timed out: {exc}"
+        except HostGone as exc:
+            status = str(exc)
+    if status != "ok" and host is not None:
         with _LOCK:
             _HOSTS.pop(slot, None)
         host.close(kill=True)

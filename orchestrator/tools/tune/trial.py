@@ -27,12 +27,14 @@ def objective_of(metrics: dict, objective: str) -> float:
 
 def with_gains(document: dict, controller: str, values: dict) -> dict:
     """A copy of the scenario ``document`` with the controller's parameters ``values`` ({element: value}) set,
-    one key per element (``"Kp[1]"``); a vector key the elements replace (``Kp = [...]``) is dropped."""
+    one key per element (``"Kp[1]"``). A vector the scenario gives whole (``Kp = [...]``) whose elements are
+    among them is written element by element, so that the elements not tuned keep the scenario's values."""
     doc = copy.deepcopy(document)
     params = doc["fmus"][controller].setdefault("parameters", {})
     bases = {name.split("[", 1)[0] for name in values}
     for key in [k for k in params if k in bases and isinstance(params[k], list)]:
-        del params[key]
+        vector = params.pop(key)
+        params.update({f"{key}[{i}]": v for i, v in enumerate(vector, start=1)})
     params.update(values)
     return doc
 
