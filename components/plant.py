@@ -249,6 +249,42 @@ class ScalarModel:
         return [t0, t1, t2], [w0, w1, w2]
 
 
+def friction_rk4(model: ScalarModel, friction):
+    """RK4 with joint friction (:class:`components.friction.JointFriction`): the signature of
+    :attr:`ScalarModel.rk4_floats` and its stages and update, each stage's torque less the friction at that
+    stage's rates (tau - b omega - fc tanh(omega / omega_s)), through the model's pose and acceleration
+    closures. For a plant whose friction is not zero; without friction the plant uses ``rk4_floats``, whose
+    floats this would give too."""
+    pose, accel, torque = model.pose_floats, model._accel, friction.torque
+
+    def stage(P, q0, q1, q2, v0, v1, v2, tau0, tau1, tau2):
+        f0, f1, f2 = torque(v0, v1, v2)
+        return accel(pose(q0, q1, q2) if P is None else P, v0, v1, v2, tau0 - f0, tau1 - f1, tau2 - f2)
+
+    def rk4(t0, t1, t2, w0, w1, w2, tau0, tau1, tau2, dt, substeps, P):
+        half, sixth = 0.5 * dt, dt / 6.0
+        for _ in range(substeps):
+            a10, a11, a12 = stage(P, t0, t1, t2, w0, w1, w2, tau0, tau1, tau2)
+            P = None
+            v20, v21, v22 = w0 + half * a10, w1 + half * a11, w2 + half * a12
+            a20, a21, a22 = stage(None, t0 + half * w0, t1 + half * w1, t2 + half * w2, v20, v21, v22,
+                                  tau0, tau1, tau2)
+            v30, v31, v32 = w0 + half * a20, w1 + half * a21, w2 + half * a22
+            a30, a31, a32 = stage(None, t0 + half * v20, t1 + half * v21, t2 + half * v22, v30, v31, v32,
+                                  tau0, tau1, tau2)
+            v40, v41, v42 = w0 + dt * a30, w1 + dt * a31, w2 + dt * a32
+            o0, o1, o2 = stage(None, t0 + dt * v30, t1 + dt * v31, t2 + dt * v32, v40, v41, v42, tau0, tau1, tau2)
+            t0 = t0 + sixth * (w0 + 2.0 * (v20 + v30) + v40)
+            t1 = t1 + sixth * (w1 + 2.0 * (v21 + v31) + v41)
+            t2 = t2 + sixth * (w2 + 2.0 * (v22 + v32) + v42)
+            w0 = w0 + sixth * (a10 + 2.0 * (a20 + a30) + o0)
+            w1 = w1 + sixth * (a11 + 2.0 * (a21 + a31) + o1)
+            w2 = w2 + sixth * (a12 + 2.0 * (a22 + a32) + o2)
+        return t0, t1, t2, w0, w1, w2
+
+    return rk4
+
+
 def state_derivative(params: RobotParameters, state, tau):
     """d/dt (theta, omega) = (omega, thetaddot) with the numpy reference model (for solve_ivp)."""
     state = np.asarray(state, dtype=float)

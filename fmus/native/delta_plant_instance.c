@@ -102,6 +102,9 @@ static int initialise_state(dp_state *s, char *msg, size_t n) {
                          s->passive_link_split};
     if (dp_check_params(&p, msg, n)) return 1;
     dp_model_init(&s->model, &p);
+    if (dp_model_friction(&s->model, &r[DP_VR_friction_viscous_1], &r[DP_VR_friction_coulomb_1],
+                          r[DP_VR_friction_smoothing], msg, n))
+        return 1;
     char bad[MSG] = "";
     for (unsigned vr = DP_VR_theta0_1; vr < DP_VR_theta0_1 + 6; vr++) { /* theta0[1..3], omega0[1..3] */
         if (!isfinite(r[vr])) {
@@ -349,7 +352,14 @@ dp_status dp_do_step(dp_instance *inst, double t, double h) {
     double theta[3], omega[3], p[3];
     memcpy(theta, &s->r[DP_VR_theta_1], sizeof theta);
     memcpy(omega, &s->r[DP_VR_omega_1], sizeof omega);
-    int st = dp_rk4_step(&s->model, theta, omega, &s->r[DP_VR_tau_1], h, s->substeps);
+    char stiff[MSG];
+    const int substeps = dp_stable_substeps(&s->model, h, s->substeps, stiff, sizeof stiff);
+    if (substeps < 0) {
+        dp_log(inst, DP_DISCARD, "%s '%s': step from t = %.6g s refused: %s", inst->model_name, inst->instance_name,
+               t, stiff);
+        return DP_DISCARD;
+    }
+    int st = dp_rk4_step(&s->model, theta, omega, &s->r[DP_VR_tau_1], h, substeps);
     const double *named = NULL;
     if (st == DP_MODEL_OK) {
         st = dp_position(&s->model, theta, p);

@@ -156,10 +156,12 @@ int dp_acceleration(const dp_model *m, const double th[3], const double w[3], co
     const double j20 = jx[2][0], j21 = jx[2][1], j22 = jx[2][2];
     const double b0 = bias[0], b1 = bias[1], b2 = bias[2] + m->g;
     const double k = m->k;
-    double r[3];
-    r[0] = tau[0] + k * S[0].c - meq * (j00 * b0 + j10 * b1 + j20 * b2);
-    r[1] = tau[1] + k * S[1].c - meq * (j01 * b0 + j11 * b1 + j21 * b2);
-    r[2] = tau[2] + k * S[2].c - meq * (j02 * b0 + j12 * b1 + j22 * b2);
+    double r[3], t[3] = {tau[0], tau[1], tau[2]};
+    if (m->friction) /* JointFriction.torque, then friction_rk4's stage: tau - f */
+        for (int i = 0; i < 3; i++) t[i] = tau[i] - (m->fb[i] * w[i] + m->fc[i] * tanh(w[i] / m->fs));
+    r[0] = t[0] + k * S[0].c - meq * (j00 * b0 + j10 * b1 + j20 * b2);
+    r[1] = t[1] + k * S[1].c - meq * (j01 * b0 + j11 * b1 + j21 * b2);
+    r[2] = t[2] + k * S[2].c - meq * (j02 * b0 + j12 * b1 + j22 * b2);
     const double m00 = ieq + meq * (j00 * j00 + j10 * j10 + j20 * j20);
     const double m11 = ieq + meq * (j01 * j01 + j11 * j11 + j21 * j21);
     const double m22 = ieq + meq * (j02 * j02 + j12 * j12 + j22 * j22);
@@ -222,6 +224,54 @@ void dp_model_init(dp_model *m, const dp_params *p) {
     m->meq = paper ? p->m_p + p->m_l + p->payload : p->m_p + 1.5 * p->m_l + p->payload;
     m->g = p->g;
     m->k = (p->m_b / 2.0 + elbow + p->m_c) * p->la * p->g;
+    m->friction = 0;
+    for (int i = 0; i < 3; i++) m->fb[i] = m->fc[i] = 0.0;
+    m->fs = 0.01;
+}
+
+int dp_model_friction(dp_model *m, const double b[3], const double c[3], double s, char *msg, size_t n) {
+    const char *names[2] = {"viscous", "coulomb"};
+    const double *values[2] = {b, c};
+    for (int k = 0; k < 2; k++)
+        for (int i = 0; i < 3; i++)
+            if (!isfinite(values[k][i]) || values[k][i] < 0.0) {
+                char v[40];
+                dp_repr(values[k][i], v, sizeof v);
+                snprintf(msg, n, "friction_%s[%d] = %s must be a finite number >= 0", names[k], i + 1, v);
+                return 1;
+            }
+    if (!isfinite(s) || !(s > 0.0)) {
+        char v[40];
+        dp_repr(s, v, sizeof v);
+        snprintf(msg, n, "friction_smoothing = %s rad/s must be a finite number > 0 (tanh(omega / 0) is not a "
+                 "number)", v);
+        return 1;
+    }
+    m->friction = 0;
+    for (int i = 0; i < 3; i++) {
+        m->fb[i] = b[i];
+        m->fc[i] = c[i];
+        if (b[i] != 0.0 || c[i] != 0.0) m->friction = 1;
+    }
+    m->fs = s;
+    return 0;
+}
+
+int dp_stable_substeps(const dp_model *m, double h, int substeps, char *msg, size_t n) {
+    if (!m->friction) return substeps;
+    double slope = 0.0;
+    for (int i = 0; i < 3; i++) {
+        const double si = m->fb[i] + m->fc[i] / m->fs;
+        if (i == 0 || si > slope) slope = si;
+    }
+    const double needed = h * slope / m->ieq / 2.0;
+    if (!(needed <= DP_MAX_SUBSTEPS)) {
+        snprintf(msg, n, "friction_viscous + friction_coulomb / friction_smoothing = %.6g N*m*s/rad at rest is "
+                 "too stiff for a step of %.6g s: it would take %.3g RK4 steps, more than %d", slope, h, needed,
+                 DP_MAX_SUBSTEPS);
+        return -1;
+    }
+    return ceil(needed) > substeps ? (int)ceil(needed) : substeps;
 }
 
 void dp_repr(double v, char *buf, size_t n) {

@@ -47,6 +47,11 @@ typedef struct {
     double meq;     /* m_eq = m_p + m_l + payload ("paper", eqs. 21-22) or m_p + 1.5 m_l + payload, kg */
     double g;       /* m/s^2 */
     double k;       /* arm_mass_moment g = (m_b/2 + m_elbow + m_c) la g, N*m */
+    /* joint friction (components.friction): tau_f,i = fb_i w_i + fc_i tanh(w_i / fs), taken off tau */
+    int friction;   /* 0: none (every coefficient 0), the frictionless arithmetic itself */
+    double fb[3];   /* viscous, N*m*s/rad */
+    double fc[3];   /* Coulomb, N*m */
+    double fs;      /* the Coulomb term's smoothing, rad/s (> 0) */
 } dp_model;
 
 /* Results of the model functions. */
@@ -62,6 +67,16 @@ int dp_check_params(const dp_params *p, char *msg, size_t n);
 
 /* The constants of ScalarModel.__init__; p must have passed dp_check_params. */
 void dp_model_init(dp_model *m, const dp_params *p);
+
+/* Joint friction of the model (dp_model_init leaves none): b (N*m*s/rad) and c (N*m) per joint, >= 0, and
+ * the smoothing s (rad/s) > 0; 0 if they are valid, else 1 and a message as JointFriction raises. */
+int dp_model_friction(dp_model *m, const double b[3], const double c[3], double s, char *msg, size_t n);
+
+/* RK4 steps for a step of h seconds: substeps, or more where friction's slope at rest over I_eq would take
+ * |h lambda| past 2 (components.friction.stable_substeps); -1 (and a message) where that is more than
+ * DP_MAX_SUBSTEPS. */
+#define DP_MAX_SUBSTEPS 1000
+int dp_stable_substeps(const dp_model *m, double h, int substeps, char *msg, size_t n);
 
 /* Platform position p (m) for theta (rad): lower intersection of the three spheres. */
 int dp_position(const dp_model *m, const double th[3], double p[3]);

@@ -33,6 +33,7 @@ UNITS = {
     "kg": {"kg": 1},
     "kg*m^2": {"kg": 1, "m": 2},
     "N*m": {"kg": 1, "m": 2, "s": -2},
+    "N*m*s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
 }
 
 STATES = tuple(f"theta[{i}]" for i in (1, 2, 3)) + tuple(f"omega[{i}]" for i in (1, 2, 3))

@@ -80,6 +80,9 @@ def variables() -> list[Variable]:
         add(f"der(omega[{i}])", "local", f"acceleration of joint {i} (derivative of omega[{i}])", "rad/s^2",
             derivative_of=f"omega[{i}]", fmi3=False)
     add("time", "independent", "simulation time", "s", fmi3=True)
+    vector("friction_viscous", "parameter", "viscous friction of joint", "N*m*s/rad", 0.0)
+    vector("friction_coulomb", "parameter", "Coulomb friction of joint", "N*m", 0.0)
+    add("friction_smoothing", "parameter", "rate over which the Coulomb friction turns (tanh scale)", "rad/s", 0.01)
     return out
 
 

@@ -12,7 +12,12 @@ declared in <UnitDefinitions> with their factor to SI, and its own names:
 - parameters ``Joint_1.phi_start .. Joint_3.phi_start`` (deg) and
   ``Joint_1.phi_dot_start ..`` (deg/s, default 0: at rest), the initial state, chains
   assembled, and ``payload_mass`` (kg); the geometry and the other masses are the
-  paper's Table 1, built in.
+  paper's Table 1, built in;
+- joint friction, tau_f = b omega + fc tanh(omega / omega_s) per motor joint (components.friction):
+  ``Joint_1.friction_viscous ..`` (b, N.mm.s/deg), ``Joint_1.friction_coulomb ..`` (fc, N.mm) and
+  ``friction_smoothing`` (omega_s, deg/s, default 0.573 deg/s = 0.01 rad/s), zero by default. The viscous
+  part is MuJoCo's joint damping (in every RK4 stage); the Coulomb part an applied torque (qfrc_applied) from
+  the joint rates at the start of each 0.1 ms internal step.
 
 The internal step is fixed (0.1 ms, RK4) and so is the communication step: 1 ms
 (DefaultExperiment stepSize; canHandleVariableCommunicationStepSize=false); any
@@ -30,6 +35,8 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from components.friction import JointFriction, stable_substeps
+from components.mjcf import MultibodyOptions
 from components.kinematics import forward_kinematics, inverse_kinematics
 from components.parameters import RobotParameters
 from components.stepping import same_step
@@ -49,6 +56,7 @@ UNITS = {
     "N.mm": ({"kg": 1, "m": 2, "s": -2}, 1e-3),
     "kg": ({"kg": 1}, 1.0),
     "J": ({"kg": 1, "m": 2, "s": -2}, 1.0),
+    "N.mm.s/deg": ({"kg": 1, "m": 2, "s": -1, "rad": -1}, 1e-3 / _DEG),
 }
 #: declared type -> (quantity, unit)
 TYPES = {
@@ -58,6 +66,7 @@ TYPES = {
     "MotorTorque": ("Torque", "N.mm"),
     "Mass": ("Mass", "kg"),
     "Energy": ("Energy", "J"),
+    "JointDamping": ("RotationalDampingConstant", "N.mm.s/deg"),
 }
 
 
@@ -75,6 +84,9 @@ class DeltaMultibody(Fmi2Slave):
         self.phi_start = [float(v) / _DEG for v in start]
         self.phi_dot_start = [0.0, 0.0, 0.0]
         self.payload_mass = 0.0
+        self.friction_viscous = [0.0, 0.0, 0.0]     # N.mm.s/deg
+        self.friction_coulomb = [0.0, 0.0, 0.0]     # N.mm
+        self.friction_smoothing = [0.01 / _DEG]     # deg/s
         self.motor_torque = [0.0, 0.0, 0.0]
         self.phi = list(self.phi_start)
         self.phi_dot = [0.0, 0.0, 0.0]
@@ -90,6 +102,14 @@ class DeltaMultibody(Fmi2Slave):
         self._register(Real("payload_mass", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                             description="payload carried by the platform",
                             getter=lambda: self.payload_mass, setter=self._set_payload), "Mass")
+        for i in range(3):
+            self._parameter(f"Joint_{i + 1}.friction_viscous", self.friction_viscous, i, "JointDamping",
+                            f"viscous friction of joint {i + 1}")
+        for i in range(3):
+            self._parameter(f"Joint_{i + 1}.friction_coulomb", self.friction_coulomb, i, "MotorTorque",
+                            f"Coulomb friction of joint {i + 1}")
+        self._parameter("friction_smoothing", self.friction_smoothing, 0, "JointAngularVelocity",
+                        "rate over which the Coulomb friction turns (tanh scale)")
         for i in range(3):
             self._register(Real(f"motor_torque_{i + 1}", causality=Fmi2Causality.input,
                                 description=f"motor torque of joint {i + 1}, held over the step",
@@ -182,7 +202,15 @@ class DeltaMultibody(Fmi2Slave):
             if bad:
                 raise ValueError(f"parameters must be finite: {', '.join(bad)}")
             params = RobotParameters(payload=float(self.payload_mass))
-            self._model = DeltaMultibodyModel(params)
+            # N.mm.s/deg and N.mm to N*m*s/rad and N*m, deg/s to rad/s
+            friction = JointFriction(tuple(v * 1e-3 / _DEG for v in self.friction_viscous),
+                                     tuple(v * 1e-3 for v in self.friction_coulomb),
+                                     self.friction_smoothing[0] * _DEG)
+            if stable_substeps(friction, params.I_eq, MultibodyOptions().timestep) > 1:
+                raise ValueError(f"friction too stiff for the internal step of {MultibodyOptions().timestep!r} s: "
+                                 f"friction_viscous + friction_coulomb / friction_smoothing = {friction.slope():.6g} "
+                                 f"N*m*s/rad at rest (in SI) takes |h lambda| past 2")
+            self._model = DeltaMultibodyModel(params, friction=friction)
             self._model.assemble([v * _DEG for v in self.phi_start], [v * _DEG for v in self.phi_dot_start])
             self._read(list(self._model.theta), list(self._model.omega), self._model.closure_error)
         except Exception as exc:

@@ -17,6 +17,7 @@ import math
 import mujoco
 import numpy as np
 
+from components.friction import JointFriction
 from components.kinematics import U, elbows, forward_kinematics
 from components.mjcf import RODS, MultibodyOptions, delta_mjcf
 from components.parameters import RobotParameters
@@ -33,13 +34,16 @@ def _arm_frame(alpha: float, theta: float) -> np.ndarray:
 class DeltaMultibodyModel:
     """A MuJoCo multibody delta robot for ``params`` with ``options`` (SI units throughout).
 
+    ``friction`` (components.friction.JointFriction, SI) acts on the three motor joints.
+
     Call :meth:`assemble` to place it at joint angles theta (rad) and rates omega
     (rad/s), then :meth:`step` with the motor torques (N*m). ``params.passive_link_split``
     plays no role: the rods are real bodies here.
     """
 
-    def __init__(self, params: RobotParameters = RobotParameters(), options: MultibodyOptions = MultibodyOptions()):
-        self.params, self.options = params, options
+    def __init__(self, params: RobotParameters = RobotParameters(), options: MultibodyOptions = MultibodyOptions(),
+                 friction: JointFriction = JointFriction()):
+        self.params, self.options, self.friction = params, options, friction
         self.xml = delta_mjcf(params, options)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
@@ -57,6 +61,10 @@ class DeltaMultibodyModel:
         passive[self._shoulder_v] = False
         self._passive_v = np.flatnonzero(passive)
         self._alpha = [math.atan2(U[i, 1], U[i, 0]) for i in range(3)]
+        # friction: the viscous part as the motor joints' damping (MuJoCo applies it in every integration
+        # stage), the Coulomb part by step(), from the rates at the start of each timestep
+        self.model.dof_damping[self._shoulder_v] = friction.viscous
+        self._coulomb = np.asarray(friction.coulomb, float) if any(friction.coulomb) else None
         self.assembled = False
 
     # -- assembly ----------------------------------------------------------------------------------
@@ -124,7 +132,13 @@ class DeltaMultibodyModel:
             raise ValueError(f"a step of {duration!r} s is not a whole number of {self.options.timestep!r} s "
                              f"timesteps")
         self.data.ctrl[:] = tau
-        mujoco.mj_step(self.model, self.data, steps)
+        if self._coulomb is None:
+            mujoco.mj_step(self.model, self.data, steps)
+        else:
+            d, v, s = self.data, self._shoulder_v, self.friction.smoothing
+            for _ in range(steps):
+                d.qfrc_applied[v] = -self._coulomb * np.tanh(d.qvel[v] / s)
+                mujoco.mj_step(self.model, d)
         mujoco.mj_forward(self.model, self.data)
 
     def rigid_inverse_dynamics(self, theta, omega, alpha) -> np.ndarray:

@@ -3,13 +3,20 @@
 Input tau (N*m) is held constant over each communication step [t, t + h], which
 is integrated with ``substeps`` classical RK4 steps (components.plant). Outputs
 have no direct feedthrough: they are the state at the end of the last step.
+
+Joint friction (components.friction): tau_f = b omega + fc tanh(omega / omega_s) per joint, the parameters
+``friction_viscous[i]`` (b, N*m*s/rad), ``friction_coulomb[i]`` (fc, N*m) and ``friction_smoothing``
+(omega_s, rad/s); zero by default, when a step is the frictionless RK4 itself. With friction each RK4 stage
+takes it off the torque (components.plant.friction_rk4), and a step takes more RK4 steps than ``substeps``
+where the Coulomb term's slope at rest would make it unstable (components.friction.stable_substeps).
 """
 import math
 
 from pythonfmu import Fmi2Causality, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from components.plant import ScalarModel
+from components.friction import JointFriction, stable_substeps
+from components.plant import ScalarModel, friction_rk4
 from delta_fmi_support import (BlockReals, check_finite, fail, finish_model_description, register_output,
                                register_parameter, register_robot_parameters, register_vector,
                                robot_parameters, tidy_sys_path)
@@ -41,10 +48,19 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         self.x = self.y = self.z = 0.0
         for axis in "xyz":
             register_output(self, axis, f"platform position {axis} in the base frame", "m")
+        self.friction_viscous = [0.0, 0.0, 0.0]
+        self.friction_coulomb = [0.0, 0.0, 0.0]
+        register_vector(self, "friction_viscous", Fmi2Causality.parameter, "viscous friction of joint",
+                        "N*m*s/rad")
+        register_vector(self, "friction_coulomb", Fmi2Causality.parameter, "Coulomb friction of joint", "N*m")
+        self.friction_smoothing = 0.01
+        register_parameter(self, "friction_smoothing", "rate over which the Coulomb friction turns (tanh scale)",
+                           "rad/s")
         #: every output's value reference, in order: theta, omega, x, y, z (the row _set_state makes)
         self._outputs = [vr for vr, v in self.vars.items() if v.causality == Fmi2Causality.output]
         assert [self.vars[vr].name for vr in self._outputs] == _OUTPUT_ORDER
-        self._model = self._rk4 = self._pose_of = None
+        self._model = self._rk4 = self._pose_of = self._friction = None
+        self._substeps = {}     # step size (s) -> RK4 steps it takes, with friction
         self._pose = None       # ScalarModel.pose of theta, once initialised
         self._row = None        # the outputs in that order, once initialised
         self._time = 0.0
@@ -75,6 +91,10 @@ class DeltaPlant(BlockReals, Fmi2Slave):
                 raise ValueError(f"substeps={self.substeps!r} must be an integer >= 1")
             self._model = ScalarModel(robot_parameters(self))
             self._rk4, self._pose_of = self._model.rk4_floats, self._model.pose_floats
+            friction = JointFriction(tuple(self.friction_viscous), tuple(self.friction_coulomb),
+                                     self.friction_smoothing)
+            if friction.active:
+                self._friction, self._rk4 = friction, friction_rk4(self._model, friction)
             init = [(f"theta0[{i + 1}]", v) for i, v in enumerate(self.theta0)]
             init += [(f"omega0[{i + 1}]", v) for i, v in enumerate(self.omega0)]
             bad = [f"{n} = {v!r}" for n, v in init if not math.isfinite(v)]
@@ -100,6 +120,14 @@ class DeltaPlant(BlockReals, Fmi2Slave):
         if total - total != 0.0 and not check_finite(self, ("tau[1]", "tau[2]", "tau[3]"), tau, current_time):
             return False        # (a finite sum means every input is finite; check_finite names the one that is not)
         theta, omega, substeps = self.theta, self.omega, self.substeps
+        if self._friction is not None:
+            try:
+                substeps = self._substeps.get(step_size) or self._substeps.setdefault(
+                    step_size, stable_substeps(self._friction, self._model.params.I_eq, step_size, substeps))
+            except ValueError as exc:
+                self.log(f"DeltaPlant '{self.instance_name}': step from t = {current_time:.6g} s refused: {exc}",
+                         Fmi2Status.error)
+                return False
         try:
             t0, t1, t2, w0, w1, w2 = self._rk4(theta[0], theta[1], theta[2], omega[0], omega[1], omega[2],
                                                tau0, tau1, tau2, step_size / substeps, substeps, self._pose)

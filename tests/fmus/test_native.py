@@ -40,7 +40,7 @@ VERSIONS = ["DeltaPlantNative", "DeltaPlantNative3"]
 #: SI base-unit exponents, written out independently of fmus/native/model_description.py
 SI = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s^2": {"rad": 1, "s": -2}, "m": {"m": 1},
       "m/s^2": {"m": 1, "s": -2}, "kg": {"kg": 1}, "kg*m^2": {"kg": 1, "m": 2}, "N*m": {"kg": 1, "m": 2, "s": -2},
-      "s": {"s": 1}}
+      "N*m*s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "s": {"s": 1}}
 
 
 @pytest.fixture(scope="module")
