@@ -15,7 +15,7 @@ from .system import scenario as scenarios
 from .system.load import load_scenario as load_scenario_file
 from .system.scenario import Scenario
 
-__all__ = ["run", "tune", "load_scenario", "builtin_scenarios"]
+__all__ = ["run", "tune", "identify", "load_scenario", "builtin_scenarios"]
 
 
 def builtin_scenarios() -> dict:
@@ -233,6 +233,63 @@ def tune(scenario=None, *, plant=None, plant_interface=None, trials=50, workers=
     study, data = finish_study(problem, out, workers, scheduler, trial_timeout, fmu_dir,
                                TuneProgress(problem.trials, objective) if progress else None)
     return TuneResult(study, data)
+
+
+def identify(log, scenario=None, *, plant=None, plant_interface=None, estimate=None, method="closed_loop",
+             window=0.5, noise=None, validate=None, validate_scenario=None, workers=None, scheduler=None,
+             fmu_dir=FMU_DIR, out=None, progress=False):
+    """Fit plant parameters to a logged run, as ``delta-cosim identify`` does.
+
+    Parameters
+    ----------
+    log : str or os.PathLike
+        A CSV file: ``time`` (s), then the scenario's ``[metrics]`` measured and torque signals as results.csv
+        names them (``plant.theta[1]``, ``controller.tau[1]``, ...); a results.csv of ``delta-cosim run`` is one.
+    scenario : str, os.PathLike or None
+        The scenario TOML file or a built-in scenario's name (default: the paper's star).
+    plant, plant_interface : str, optional
+        The plant FMU (a file or one of ours by name) and its interface, in place of the scenario's.
+    estimate : dict
+        {name: (LO, HI) or (LO, HI, START)}: the plant FMU's own parameter names (a vector name stands for its
+        elements), inclusive bounds, in the parameter's unit.
+    method : {"closed_loop", "replay"}
+        Output error with the scenario's planner and controller, or the logged torques replayed on the plant
+        alone over windows of ``window`` s restarted from the logged state.
+    noise : dict, optional
+        {"measured": rad, "torque": N*m}; default: estimated from the residuals.
+    validate, validate_scenario : optional
+        A second log, simulated with the estimates (in ``validate_scenario``, default the fit's).
+    workers, scheduler : optional
+        A LocalCluster of ``workers`` (default: the cores), or a running Dask scheduler's address.
+    out : str or os.PathLike, optional
+        Also write identify.json, identified.toml and the figures there.
+
+    Returns
+    -------
+    IdentifyResult
+        ``estimates`` ({name: {"estimate", "stderr", "ci95", "ci99", "start", "bounds"}}), ``covariance``,
+        ``names``, ``summary`` (identify.json's data), ``to_pandas()`` and ``plot()``.
+
+    Raises
+    ------
+    ScenarioError
+        A bad argument, a log without the columns the method needs or whose time does not increase, an unknown
+        parameter name, LO >= HI, a START outside [LO, HI]; nothing was run.
+    """
+    from .tools.identify.problem import prepare_fit
+    from .tools.identify.progress import FitProgress
+    from .tools.identify.result import IdentifyResult
+    from .tools.identify.run import finish_fit, prepare_validation
+    from .tools.sweep.run import require_dask
+
+    require_dask()
+    if validate_scenario is not None and validate is None:
+        raise ScenarioError("validate_scenario needs a validation log (validate)", argument="validate_scenario")
+    problem = prepare_fit(log, scenario, plant=plant, plant_interface=plant_interface, estimate=estimate or {},
+                          method=method, window=window, noise=noise, fmu_dir=fmu_dir)
+    validation = prepare_validation(problem, validate, validate_scenario, plant, plant_interface, fmu_dir)
+    fit, data = finish_fit(problem, out, workers, scheduler, validation, FitProgress() if progress else None)
+    return IdentifyResult(fit, data)
 
 
 class RowsObserver:

@@ -12,14 +12,15 @@ from .common.process import leave, write_file
 from .system.scenario import DEFAULT_SCENARIO
 from .tools import analyze, compare, prepare, run_folder, ssp_command
 from .tools.sweep import command as sweep_command
+from .tools.identify import command as identify_command
 from .tools.tune import command as tune_command
 
 # numpy, fmpy and the master are imported by the commands that need them, not here: an
 # interrupt while they load is then an interrupt of the command (exit status 130)
 
-TOOLS = (prepare, run_folder, compare, analyze, ssp_command, sweep_command, tune_command)
-"""The modules whose ``add_parser`` adds a command (build, run, compare, analyze, export-ssp, sweep, tune), in the
-order ``--help`` lists them; each sets the ``func`` that runs its command."""
+TOOLS = (prepare, run_folder, compare, analyze, ssp_command, sweep_command, tune_command, identify_command)
+"""The modules whose ``add_parser`` adds a command (build, run, compare, analyze, export-ssp, sweep, tune,
+identify), in the order ``--help`` lists them; each sets the ``func`` that runs its command."""
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -203,9 +203,14 @@ class DeltaMultibody(Fmi2Slave):
                 raise ValueError(f"parameters must be finite: {', '.join(bad)}")
             params = RobotParameters(payload=float(self.payload_mass))
             # N.mm.s/deg and N.mm to N*m*s/rad and N*m, deg/s to rad/s
-            friction = JointFriction(tuple(v * 1e-3 / _DEG for v in self.friction_viscous),
-                                     tuple(v * 1e-3 for v in self.friction_coulomb),
-                                     self.friction_smoothing[0] * _DEG)
+            try:
+                friction = JointFriction(tuple(v * 1e-3 / _DEG for v in self.friction_viscous),
+                                         tuple(v * 1e-3 for v in self.friction_coulomb),
+                                         self.friction_smoothing[0] * _DEG)
+            except ValueError as exc:
+                raise ValueError(f"Joint_i.friction_viscous (N.mm.s/deg) = {self.friction_viscous}, "
+                                 f"Joint_i.friction_coulomb (N.mm) = {self.friction_coulomb}, friction_smoothing "
+                                 f"(deg/s) = {self.friction_smoothing[0]!r}: in SI, {exc}") from None
             if stable_substeps(friction, params.I_eq, MultibodyOptions().timestep) > 1:
                 raise ValueError(f"friction too stiff for the internal step of {MultibodyOptions().timestep!r} s: "
                                  f"friction_viscous + friction_coulomb / friction_smoothing = {friction.slope():.6g} "

@@ -196,3 +196,29 @@ def test_a_friction_too_stiff_to_integrate_is_refused_naming_it(fmu_paths, name)
     with pytest.raises(FmuError, match=r"friction_coulomb / friction_smoothing = 1e\+08 N\*m\*s/rad at rest is too "
                                        r"stiff for a step of 0.0005 s"):
         _run(fmu_paths[name], (0.0, 0.0, 0.0), 1, (0.0,) * 3, (1e6, 0.0, 0.0))
+
+
+def test_a_stiff_coulomb_term_is_subdivided_alike_in_both_plants(fmu_paths):
+    """fc = 0.5 N*m over omega_s = 1 mrad/s: a slope of 500 N*m*s/rad at rest, some 18 RK4 steps a 0.5 ms step.
+    The C and the Python plant subdivide alike (bit for bit), and the fall still only loses energy."""
+    stiff = JointFriction(coulomb=(0.5, 0.5, 0.5), smoothing=1e-3)
+    assert stable_substeps(stiff, P.I_eq, H) > 10
+    runs = {}
+    for name in ("DeltaPlant", "DeltaPlantNative"):
+        with open_fmu(fmu_paths[name], "plant") as fmu:
+            fmu.instantiate(0.0)
+            for i in range(3):
+                fmu.set(f"theta0[{i + 1}]", float(THETA0[i]))
+            _set_friction(fmu, (0.0,) * 3, (0.5,) * 3, 1e-3)
+            fmu.exit_initialization()
+            write, read = fmu.writer(V3("tau")), fmu.reader(V3("theta") + V3("omega"))
+            rows = []
+            for k in range(400):
+                write([0.0, 0.0, 0.0])
+                fmu.do_step(k * H, H)
+                rows.append(read())
+        runs[name] = np.array(rows)
+    assert np.array_equal(runs["DeltaPlant"], runs["DeltaPlantNative"])
+    out = runs["DeltaPlant"]
+    e = np.array([total_energy(P, row[:3], row[3:]) for row in out])
+    assert np.all(np.diff(e) <= 1e-9 * abs(e[0])) and np.max(np.abs(out[:, :3] - THETA0)) > 0.05

@@ -3,9 +3,11 @@ from one trial to the next, and runs each trial's co-simulations when asked (:fu
 
 ``python -m orchestrator.tools.tune FOLDER`` (:data:`HOST`) is started by a trial's task
 (:mod:`orchestrator.tools.tune.task`) on its worker, with the FMU files written into FOLDER. It reads one
-request a line on stdin, a JSON object ``{"runs": [{"label", "document", "trace"}, ...]}``, each document a
-scenario whose FMUs are named by their file names in FOLDER, runs them one after the other, and answers one
-JSON line per request on its stdout: ``{"runs": [{"label", "status", "metrics", "loop_s", "trace"}, ...]}``.
+request a line on stdin, a JSON object ``{"runs": [{"label", "document", "trace", "record"}, ...], "files":
+{...}}``, each document a scenario whose FMUs are named by their file names in FOLDER, runs them one after the
+other, and answers one JSON line per request on its stdout: ``{"runs": [{"label", "status", "metrics",
+"loop_s", "trace", "record"}, ...]}``. A study (:mod:`orchestrator.tools.tune`) and a fit
+(:mod:`orchestrator.tools.identify`) both send their runs here.
 
 Each run instantiates its FMUs afresh from the files already extracted (our cache folder keeps pythonfmu's
 extraction, and their libraries stay loaded in this process), so a run starts where a fresh process would,
@@ -62,22 +64,55 @@ class ErrorTrace:
                 "error_rad": [float(np.max(e[a:b])) for a, b in zip(edges[:-1], edges[1:])]}
 
 
-def run_one(document: dict, folder: Path, label: str, trace: bool = False) -> dict:
+class Recorded:
+    """An observer that keeps the columns ``signals`` (scalar names, ``plant.theta[1]``) of every row, and gives
+    them at any times (:meth:`at`: linear between rows, as ``[[inputs]]`` reads a file; a time on a row is
+    that row's value)."""
+
+    def __init__(self, signals):
+        self.signals, self.times, self.rows = list(signals), [], []
+
+    def start(self, names, steps, fmu_steps=None):
+        missing = [s for s in self.signals if s not in names]
+        if missing:
+            raise ScenarioError(f"no recorded signal {missing[0]!r} (the recorded signals are {', '.join(names)})")
+        self.columns = [names.index(s) for s in self.signals]
+
+    def chunk(self, k, t, rows):
+        self.times.append(np.asarray(t, float).copy())
+        self.rows.append(np.asarray(rows[:, self.columns], float))
+
+    def finish(self, complete):
+        pass
+
+    def at(self, times) -> dict:
+        """{signal: [its value at each of ``times`` (s)]}; ValueError when a time lies outside the rows (a run
+        that an FMU ended early)."""
+        t, data = np.concatenate(self.times), np.concatenate(self.rows)
+        if len(times) and not (t[0] - 1e-9 <= min(times) and max(times) <= t[-1] + 1e-9):
+            raise ValueError(f"the run recorded {t[0]!r}-{t[-1]!r} s, not the times asked for "
+                             f"({min(times)!r}-{max(times)!r} s)")
+        return {s: np.interp(times, t, data[:, j]).tolist() for j, s in enumerate(self.signals)}
+
+
+def run_one(document: dict, folder: Path, label: str, trace: bool = False, record=None) -> dict:
     """One co-simulation of ``document`` (FMUs by file name in ``folder``): {"label", "status" ("ok" or the
     failure's first line), "metrics" (as metrics.json has them, or None), "loop_s" (the master's loop, s),
-    "trace" (:meth:`ErrorTrace.buckets`, when asked and the run completed)}."""
+    "trace" (:meth:`ErrorTrace.buckets`, when asked and the run completed), "record" ({signal: values} at
+    ``record["times"]`` of ``record["signals"]``, when asked and the run completed)}."""
     from ...cosim.master import run
     from ...system.scenario import parse_scenario
     from ..run_folder import metrics_observer, run_summary
     from ..sweep.task import one_line
 
-    out = {"label": label, "status": "ok", "metrics": None, "loop_s": None, "trace": None}
+    out = {"label": label, "status": "ok", "metrics": None, "loop_s": None, "trace": None, "record": None}
     try:
         scenario = parse_scenario(document, f"{label} run", folder)
         paths = {name: folder / f"{name}.fmu" for name in scenario.built_in}
         metrics = metrics_observer(scenario)[0]
         traced = ErrorTrace(scenario.metrics) if trace else None
-        results = run(scenario, paths, None, observers=[metrics] + ([traced] if traced else []))
+        kept = Recorded(record["signals"]) if record else None
+        results = run(scenario, paths, None, observers=[metrics] + [o for o in (traced, kept) if o is not None])
     except CosimError as exc:
         out["status"] = one_line(str(exc)) or type(exc).__name__
         out["loop_s"] = getattr(exc.results, "wall_time_s", None)
@@ -92,13 +127,23 @@ def run_one(document: dict, folder: Path, label: str, trace: bool = False) -> di
     out["loop_s"] = results.wall_time_s
     if traced is not None:
         out["trace"] = traced.buckets()
+    if kept is not None:
+        try:
+            out["record"] = kept.at(record["times"])
+        except ValueError as exc:
+            out["status"] = str(exc)
     return out
 
 
 def serve(request: dict, folder: Path) -> dict:
-    """The answer to one request: each of its runs (:func:`run_one`), in order, and the time they took."""
+    """The answer to one request: each of its runs (:func:`run_one`), in order, and the time they took. The
+    request's ``files`` ({name: text}, e.g. an ``[[inputs]]`` table its runs read) are written into ``folder``
+    first."""
     t0 = time.perf_counter()
-    runs = [run_one(r["document"], folder, r["label"], r.get("trace", False)) for r in request["runs"]]
+    for name, text in request.get("files", {}).items():
+        (folder / Path(name).name).write_text(text)
+    runs = [run_one(r["document"], folder, r["label"], r.get("trace", False), r.get("record"))
+            for r in request["runs"]]
     return {"runs": runs, "host_s": time.perf_counter() - t0, "pid": os.getpid()}
 
 

@@ -18,7 +18,7 @@ from ..sweep.table import cell
 from ..sweep.toml_writer import toml_text
 from .spec import ROBUST_RATIO, UNITS
 from .study import Study, Trial
-from .trial import with_gains
+from .trial import with_values
 
 CSV_NAME, JSON_NAME, TOML_NAME, PLOT_NAME = "tune.csv", "tune.json", "tuned.toml", "tune.png"
 
@@ -105,19 +105,24 @@ def _relative(path: str, out: Path) -> str:
     return os.path.relpath(Path(path).resolve(), out.resolve())
 
 
-def tuned_document(study: Study, out: Path) -> dict:
-    """tuned.toml's data: the scenario with the best feasible gains (the baseline's when none is feasible) set
-    under [fmus.<controller>.parameters], one key per element; the scenario's own stop time; every FMU and
-    input file as a path relative to ``out``, where the file is written."""
-    p = study.problem
-    chosen = study.best or study.baseline
-    doc = with_gains(p.document, p.spec.controller, chosen.values)
+def relative_paths(doc: dict, out: Path) -> dict:
+    """``doc`` (a scenario document whose FMU and input files are absolute paths) with each of them as a path
+    relative to ``out``, the folder the scenario is written into; in place, and returned."""
     for table in doc["fmus"].values():
         if table["fmu"] not in BUILT_IN:
             table["fmu"] = _relative(table["fmu"], out)
     for item in doc.get("inputs", []):
         item["file"] = _relative(item["file"], out)
     return doc
+
+
+def tuned_document(study: Study, out: Path) -> dict:
+    """tuned.toml's data: the scenario with the best feasible gains (the baseline's when none is feasible) set
+    under [fmus.<controller>.parameters], one key per element; the scenario's own stop time; every FMU and
+    input file as a path relative to ``out``, where the file is written."""
+    p = study.problem
+    chosen = study.best or study.baseline
+    return relative_paths(with_values(p.document, p.spec.controller, chosen.values), out)
 
 
 def write_table(study: Study, out: Path) -> None:
@@ -133,7 +138,7 @@ def write_outputs(study: Study, out: Path, margins: dict) -> dict:
     out = Path(out)
     write_table(study, out)
     data = summary(study, margins)
-    write_file(out / JSON_NAME, json.dumps(_finite(data), indent=2, allow_nan=False) + "\n")
+    write_file(out / JSON_NAME, json.dumps(finite(data), indent=2, allow_nan=False) + "\n")
     head = (f"# {TOML_NAME}: {study.problem.path.name} with the gains of trial "
             f"{(study.best or study.baseline).number} of a study by delta-cosim tune "
             f"({study.problem.objective} objective over {study.problem.window[0]:g}-{study.problem.window[1]:g} s)\n")
@@ -142,12 +147,12 @@ def write_outputs(study: Study, out: Path, margins: dict) -> dict:
     return data
 
 
-def _finite(x):
+def finite(x):
     """``x`` with every float that is not finite as None (JSON has no inf)."""
     if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
+        return {k: finite(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
+        return [finite(v) for v in x]
     return None if isinstance(x, float) and not math.isfinite(x) else x
 
 

@@ -80,7 +80,7 @@ class Problem:
         return {g.name: g.baseline[0] for g in self.space}
 
 
-def _local_document(path: Path, scenario) -> dict:
+def local_document(path: Path, scenario) -> dict:
     """The scenario file as data with the choices made (the plant and its interface), FMU and input files as
     absolute paths."""
     from ..sweep.runs import file_document
@@ -132,7 +132,7 @@ def prepare_study(scenario=None, *, plant=None, plant_interface=None, trials=50,
     controller = chosen.fmu(spec.controller)
     variables = {v.name: v for v in read_fmu_file(where[spec.controller], controller.interface)[0].modelVariables}
     space = gain_space(spec, variables, controller.parameters, source)
-    local = _local_document(path, chosen)
+    local = local_document(path, chosen)
     files, ship = ship_files(chosen, built, local)
     digest = hashlib.sha256()
     for name in sorted(files):

@@ -146,10 +146,11 @@ def _host_for(fmus: dict, study: str) -> tuple:
     return slot, host, True
 
 
-def trial_task(index: int, runs: list, fmus: dict, study: str, timeout=None) -> dict:
+def trial_task(index: int, runs: list, fmus: dict, study: str, timeout=None, files=None) -> dict:
     """The Dask task of trial ``index`` of ``study`` (a name unique to it): its ``runs`` ([{"label", "document",
     "trace"}], FMUs by file name) answered by this worker's host for that study (started with the FMU files
-    ``fmus``, {file name: bytes}), at most ``timeout`` s.
+    ``fmus``, {file name: bytes}), at most ``timeout`` s; ``files`` ({name: text}) are written beside the FMUs
+    first.
 
     Returns {"index", "status" ("ok", or what ended the host), "runs" (the host's answer per run, [] when
     none), "start", "end" (wall clock, s since the epoch), "wall_time_s", "host_started", "worker"}. Never
@@ -161,7 +162,7 @@ def trial_task(index: int, runs: list, fmus: dict, study: str, timeout=None) -> 
         status = "not run: the study had ended"
     else:
         try:
-            answer = host.ask({"runs": runs}, timeout)
+            answer = host.ask({"runs": runs, "files": files or {}}, timeout)
         except TimeoutError as exc:
             status = f"timed out: {exc}"
         except HostGone as exc:

@@ -25,12 +25,13 @@ def objective_of(metrics: dict, objective: str) -> float:
     return math.fsum(metrics["iae_tracking_error_rad_s"])
 
 
-def with_gains(document: dict, controller: str, values: dict) -> dict:
-    """A copy of the scenario ``document`` with the controller's parameters ``values`` ({element: value}) set,
+def with_values(document: dict, instance: str, values: dict) -> dict:
+    """A copy of the scenario ``document`` with the parameters ``values`` ({element: value}) of one FMU
+    ``instance`` set (the study's controller, a fit's plant),
     one key per element (``"Kp[1]"``). A vector the scenario gives whole (``Kp = [...]``) whose elements are
     among them is written element by element, so that the elements not tuned keep the scenario's values."""
     doc = copy.deepcopy(document)
-    params = doc["fmus"][controller].setdefault("parameters", {})
+    params = doc["fmus"][instance].setdefault("parameters", {})
     bases = {name.split("[", 1)[0] for name in values}
     for key in [k for k in params if k in bases and isinstance(params[k], list)]:
         vector = params.pop(key)
@@ -47,12 +48,12 @@ def trial_runs(document: dict, controller: str, values: dict, robustness: tuple,
     base = copy.deepcopy(document)
     if stop_time is not None:
         base.setdefault("master", {})["stop_time"] = float(stop_time)
-    runs = [{"label": "nominal", "document": with_gains(base, controller, values), "trace": trace}]
+    runs = [{"label": "nominal", "document": with_values(base, controller, values), "trace": trace}]
     for kind in robustness:
         if kind == "gain":
-            doc = with_gains(base, controller, {k: 2.0 * v for k, v in values.items()})
+            doc = with_values(base, controller, {k: 2.0 * v for k, v in values.items()})
         else:
-            doc = with_gains(base, controller, values)
+            doc = with_values(base, controller, values)
             doc.setdefault("master", {})["scheme"] = "jacobi"
         runs.append({"label": kind, "document": doc, "trace": False})
     return runs
