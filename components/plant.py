@@ -39,14 +39,16 @@ class ScalarModel:
     paper-notes.md).
     """
 
-    def __init__(self, params: RobotParameters):
+    def __init__(self, params: RobotParameters, rotor: bool = True):
+        """``rotor=False``: the arms without the motors' rotor inertia I_m (an elastic drive's arm side, whose
+        rotors are a mass of their own: components.elastic)."""
         self.params = params
         self._d = params.R - params.r
         self._la = params.la
         self._lb2 = params.lb ** 2
         self._ux = [float(v) for v in U[:, 0]]
         self._uy = [float(v) for v in U[:, 1]]
-        self._ieq = params.I_eq
+        self._ieq = params.I_eq if rotor else params.I_eq - params.I_m
         self._meq = params.m_eq
         self._g = params.g
         self._k = params.arm_mass_moment * params.g

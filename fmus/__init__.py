@@ -5,7 +5,7 @@ Importing this package is cheap: the names below are all it holds.
 """
 
 BUILT_IN = ("DeltaPlanner", "DeltaController", "DeltaPlant", "DeltaMultibody", "DeltaPlantNative",
-            "DeltaPlantNative3")
+            "DeltaPlantNative3", "DeltaPlantElastic")
 """Every FMU this project builds, by model name (a scenario may name them instead of a file)."""
 
 FMU_DIR = "build/fmus"

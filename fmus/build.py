@@ -70,6 +70,7 @@ PYTHON_FMUS = {
     "DeltaPlanner": PythonFmu("delta_planner_fmu.py", _STATEFUL),
     "DeltaController": PythonFmu("delta_controller_fmu.py", _STATEFUL),
     "DeltaPlant": PythonFmu("delta_plant_fmu.py", _STATEFUL),
+    "DeltaPlantElastic": PythonFmu("delta_elastic_fmu.py", dict(canHandleVariableCommunicationStepSize=True)),
     "DeltaMultibody": PythonFmu("delta_multibody_fmu.py", _VENDOR, ("numpy", "scipy", "mujoco"), "multibody"),
 }
 SCRIPTS = {name: fmu.script for name, fmu in PYTHON_FMUS.items()}
