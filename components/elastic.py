@@ -14,19 +14,20 @@ Defaults, as a drive of this size would have them:
 - ``motor_inertia`` 1e-2 kg*m^2: a gearbox of ratio 10-20 reflects the rotor inertia to the order of the arm's
   own inertia about its joint (5e-3 to 2e-2 kg*m^2 here); the paper's I_m (7.3e-5 kg*m^2) is a direct drive's,
   and with a motor encoder a motor that light makes the paper's PID unstable on an elastic joint.
-- ``joint_stiffness`` 1150 N*m/rad: the first natural frequency f1 (:func:`natural_frequency`) is then 30.0 Hz
-  at the star's first point, the order of a belt or a small harmonic drive (:func:`stiffness_for` gives
+- ``joint_stiffness`` 1150 N*m/rad: the first natural frequency f1 (:func:`components.elastic_analysis.natural_frequency`) is then 30.0 Hz
+  at the star's first point, the order of a belt or a small harmonic drive (:func:`components.elastic_analysis.stiffness_for` gives
   1147 N*m/rad for 30 Hz there).
 - ``joint_damping`` 0.2 N*m*s/rad: a damping ratio c / (2 sqrt(k J)) of about 2 % at f1 with the arm's
   inertia of about 0.023 kg*m^2 there, a gear's.
 
 f1 is the lowest natural frequency of the arms with the motors held fixed (a locked rotor), from the 3x3
-linearisation M_arm dd'' + (K_g + diag(k)) dd = 0 at a pose (K_g = d tau_hold / d theta).
+linearisation M_arm dd'' + (K_g + diag(k)) dd = 0 at a pose (K_g = d tau_hold / d theta):
+:func:`components.elastic_analysis.natural_frequency`, with the stiffness for a frequency and one joint's loop.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -66,28 +67,6 @@ def arm_mass_matrix(params: RobotParameters, theta) -> np.ndarray:
     from .dynamics import mass_matrix
 
     return mass_matrix(params, theta) - params.I_m * np.eye(3)
-
-
-def natural_frequency(params: RobotParameters, drive: ElasticDrive, theta) -> float:
-    """f1 (Hz): the lowest natural frequency of the arms with the motors held fixed, linearised at ``theta``."""
-    from .analysis import linearise_coupled
-
-    _, gravity = linearise_coupled(params, theta)
-    stiffness = gravity + np.diag(drive.joint_stiffness)
-    w2 = np.linalg.eigvals(np.linalg.solve(arm_mass_matrix(params, theta), stiffness)).real
-    return math.sqrt(max(float(np.min(w2)), 0.0)) / (2 * math.pi)
-
-
-def stiffness_for(params: RobotParameters, f1: float, theta, drive: ElasticDrive = ElasticDrive()) -> float:
-    """The stiffness k (N*m/rad, the same on every joint) whose f1 at ``theta`` is ``f1`` Hz (by bisection)."""
-    lo, hi = 1e-3, 1e9
-    for _ in range(200):
-        mid = math.sqrt(lo * hi)
-        if natural_frequency(params, replace(drive, joint_stiffness=(mid,) * 3), theta) < f1:
-            lo = mid
-        else:
-            hi = mid
-    return math.sqrt(lo * hi)
 
 
 class ElasticModel:
