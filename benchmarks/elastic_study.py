@@ -15,10 +15,12 @@ motor encoder) in both modes, run to the plan's end + 0.5 s, as ``orchestrator.r
 - and which runs diverge (reported as such).
 
 Prints the table and the combined method's reduction of each, 100 (cartesian - combined) / cartesian, and with
---plot draws the peak error's and the residual vibration's reductions against f1 with the paper's 10-44 % drawn
-in. docs/results.md ("Where smoothness pays") quotes its output.
+--plot draws the reductions against f1 with the paper's 10-44 % drawn in. With --tune N, also the gains
+``delta-cosim tune`` finds at each stiffness (N trials, 2 workers, over the first 2 s of the combined star,
+seed 1; shared gains) and the same comparison with them. docs/results.md ("Where smoothness pays") quotes its
+output.
 
-Run: python benchmarks/elastic_study.py [--plot docs/img/elastic_reduction.png]
+Run: python benchmarks/elastic_study.py [--plot docs/img/elastic_reduction.png] [--tune 16]
 """
 import argparse
 import math
@@ -39,13 +41,35 @@ PAPER = (10.53, 44.44)     #: the paper's range of peak-error reductions, %
 SETTLE = 0.5               #: s after the plan's end
 
 
-def _one(scenario, f1, mode, plan):
+def _drive(f1):
+    """{parameter: value} of the plant at ``f1`` Hz, and its stiffness (N*m/rad)."""
     settings = PlannerSettings()
     first = inverse_kinematics(settings.robot, settings.waypoint_array()[0])
     k = stiffness_for(settings.robot, f1, first)
     c = 2 * ZETA * math.sqrt(k * ARM_INERTIA)
-    values = {f"{n}[{i}]": v for n, v in (("joint_stiffness", k), ("joint_damping", c)) for i in (1, 2, 3)}
+    return {f"{n}[{i}]": v for n, v in (("joint_stiffness", k), ("joint_damping", c)) for i in (1, 2, 3)}, k
+
+
+def _tuned(f1, trials, folder):
+    """The gains ``orchestrator.tune`` finds on the elastic star at ``f1`` ({element: value}), or None."""
+    from pathlib import Path
+
+    from orchestrator.system.scenario import SCENARIO_DIR
+
+    values, _ = _drive(f1)
+    path = Path(folder) / f"star_elastic_{f1:g}Hz.toml"
+    path.write_text((SCENARIO_DIR / "star_elastic.toml").read_text() + "\n[fmus.plant.parameters]\n"
+                    + "".join(f'"{k}" = {v!r}\n' for k, v in values.items()))
+    r = orchestrator.tune(path, trials=trials, workers=2, stop_time=2.0, seed=1)
+    return None if r.best is None else r.best.gains
+
+
+def _one(scenario, f1, mode, plan, gains=None):
+    values, k = _drive(f1)
+    c = values["joint_damping[1]"]
     s = scenario.with_parameters("plant", **values).with_parameters("planner", mode=mode)
+    if gains:
+        s = s.with_parameters("controller", **gains)
     try:
         r = orchestrator.run(s)
     except orchestrator.CosimError as exc:
@@ -65,6 +89,7 @@ def _one(scenario, f1, mode, plan):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--plot", help="write the reductions' figure here (PNG)")
+    ap.add_argument("--tune", type=int, default=0, metavar="N", help="also tune the PID at each stiffness, N trials")
     args = ap.parse_args()
     base = orchestrator.load_scenario("star_elastic")
     plan = PlannerSettings().plan_with_report(0.0)[1].plan_duration_s      # s, the star's motion
@@ -101,6 +126,29 @@ def main():
     if args.plot:
         _plot(reductions, args.plot)
         print(f"figure: {args.plot}")
+    if args.tune:
+        _tuned_table(scenario, plan, args.tune)
+
+
+def _tuned_table(scenario, plan, trials):
+    import tempfile
+
+    print(f"\nwith the gains delta-cosim tune finds at each stiffness ({trials} trials over 2 s, seed 1):")
+    with tempfile.TemporaryDirectory() as folder:
+        for f1 in FREQUENCIES:
+            gains = _tuned(f1, trials, folder)
+            if gains is None:
+                print(f"f1 {f1:5.1f} Hz: no feasible trial")
+                continue
+            cart, comb = (_one(scenario, f1, m, plan, gains) for m in MODES)
+            shown = ", ".join(f"{k} {v:.4g}" for k, v in gains.items() if k.endswith("[1]"))
+            if cart["diverged"] or comb["diverged"]:
+                print(f"f1 {f1:5.1f} Hz ({shown}): diverged: {cart['diverged'] or comb['diverged']}")
+                continue
+            red = lambda key: 100 * (cart[key] - comb[key]) / cart[key]  # noqa: E731
+            print(f"f1 {f1:5.1f} Hz ({shown}): peak {cart['peak']:.3f} / {comb['peak']:.3f} mrad ({red('peak'):.1f}%), "
+                  f"ringing {cart['ringing']:.4f} / {comb['ringing']:.4f} mrad ({red('ringing'):.1f}%), torque rate "
+                  f"{cart['rate']:.1f} / {comb['rate']:.1f} N*m/s ({red('rate'):.1f}%)", flush=True)
 
 
 def _plot(reductions, path):

@@ -138,7 +138,7 @@ def test_a_failed_run_keeps_its_rows_in_the_error(cli_run, test_fmu):
 
 
 def test_built_in_scenarios_by_name():
-    assert set(orchestrator.builtin_scenarios()) == {"star", "star_multibody", "star_time_optimal"}
+    assert set(orchestrator.builtin_scenarios()) == {"star", "star_elastic", "star_multibody", "star_time_optimal"}
     scenario = orchestrator.load_scenario("star_multibody", stop_time=0.5)
     assert scenario.source.endswith("star_multibody.toml") and scenario.stop_time == 0.5
     assert scenario.fmu("plant").fmu == "DeltaMultibody"
