@@ -63,6 +63,9 @@ def dask_client(workers=None, scheduler=None):
             raise ScenarioError(f"scheduler {scheduler}: cannot reach a Dask scheduler there: {exc}",
                                 argument="scheduler") from None
     else:
+        # the local cluster is ours: its own logging stays at ERROR for good, since a worker's comm may still
+        # report its closing (at INFO, with a traceback) after close() returns, on the command's stderr
+        logging.getLogger("distributed").setLevel(logging.ERROR)
         cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=False,
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
