@@ -1,7 +1,5 @@
 """DeltaPlantElastic.fmu (components.elastic): the physics of a two-mass drive per joint, checked on the FMU itself
 through our master's FMI wrapper and through whole co-simulations."""
-import math
-
 import numpy as np
 import pytest
 
@@ -12,7 +10,6 @@ from components.kinematics import inverse_kinematics
 from components.parameters import RobotParameters
 from components.planner import PlannerSettings
 from orchestrator.fmi.factory import open_fmu
-from orchestrator.system.scenario import DEFAULT_SCENARIO
 
 H = 5e-4
 P = RobotParameters()
@@ -132,8 +129,6 @@ def test_the_star_runs_on_the_motor_encoder_and_the_substeps_are_reported(fmu_pa
     assert abs(natural_frequency(P, ElasticDrive(), FIRST) - 30.0) < 0.1     # the default drive: f1 = 30 Hz
     twist = r.vector("plant.theta_motor") - r.vector("plant.theta")
     assert np.max(np.abs(twist)) > 1e-4                                  # the springs work
-    assert not math.isnan(float(np.max(twist)))
-    assert DEFAULT_SCENARIO.is_file()
 
 
 def test_an_arm_side_sensor_is_unstable_as_the_one_joint_model_predicts(fmu_paths):
