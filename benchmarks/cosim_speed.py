@@ -14,10 +14,12 @@ seconds. Prints, on this machine:
   the master itself; then the floor: the same loop on do-nothing pythonfmu FMUs of the same
   shapes (names, causalities, dependencies; get returns a stored list), what the FMI calls and
   the master cost without any model;
-- the whole ``delta-cosim run`` in a fresh process, and that minus its loop (start-up and
-  outputs); the same with the plan cache emptied before each run (components.plan_cache: the
-  planner FMU plans and imports scipy, as a first run does); then where the start-up goes
-  (benchmarks/startup_probe.py, best of ``--repeat`` per phase, warm plan cache);
+- ``delta-cosim run`` itself, in a fresh process, on both paths: its loop as metrics.json records it
+  (``wall_time_s``), in F per step, against the same loop in-process; the whole process minus that loop
+  (start-up, and the outputs' work left after the loop), in F; then where it goes phase by phase
+  (benchmarks/startup_probe.py, best of ``--repeat`` per phase, warm plan cache), with the results
+  writer's and the plots' work after the loop; and the default with the plan cache emptied before each
+  run (components.plan_cache: the planner FMU plans and imports scipy, as a first run does);
 - the in-process loop on components/ (no FMI);
 - libcosim stepping the same three FMUs (a Jacobi master; its own process), for the same star,
   and how many times our default loop that is.
@@ -222,13 +224,14 @@ def in_process(repeat):
     return best
 
 
-def whole_cli(fmu_dir, repeat, cold=False):
-    """Best wall time (s) of ``delta-cosim run`` (python -m orchestrator.cli run) in a fresh process.
+def command_runs(fmu_dir, repeat, extra=(), cold=False) -> list:
+    """``delta-cosim run`` (python -m orchestrator.cli run ``extra``) in a fresh process, ``repeat`` times:
+    [(wall s of the whole process, the loop's wall s as metrics.json records it)].
 
     ``cold``: with an empty plan cache (components.plan_cache) every time, so that the planner FMU plans,
     importing scipy, as a first run does; the rest of the cache (the FMU extractions) is warm: a private
     cache folder, warmed by one untimed run, whose plans/ is removed before each timed one."""
-    best = float("inf")
+    runs = []
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "DELTA_COSIM_CACHE": cache} if cold else None
         for i in range(repeat + int(cold)):
@@ -237,22 +240,30 @@ def whole_cli(fmu_dir, repeat, cold=False):
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
                 out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "--out", str(Path(tmp) / "o"),
-                                      "--fmu-dir", fmu_dir], capture_output=True, text=True, env=env)
-                if not (cold and i == 0):
-                    best = min(best, time.perf_counter() - t0)
-            if out.returncode != 0:
-                raise SystemExit(f"delta-cosim run failed:\n{out.stderr[-2000:]}")
-    return best
+                                      "--fmu-dir", fmu_dir, *extra], capture_output=True, text=True, env=env)
+                whole = time.perf_counter() - t0
+                if out.returncode != 0:
+                    raise SystemExit(f"delta-cosim run failed:\n{out.stderr[-2000:]}")
+                loop = json.loads((Path(tmp) / "o" / "metrics.json").read_text())["wall_time_s"]
+            if not (cold and i == 0):
+                runs.append((whole, loop))
+    return runs
 
 
-def startup_phases(fmu_dir, repeat) -> dict:
-    """The phases of `delta-cosim run` in a fresh process (benchmarks/startup_probe.py), s, best of ``repeat``."""
+def whole_cli(fmu_dir, repeat, cold=False):
+    """Best wall time (s) of ``delta-cosim run`` in a fresh process (:func:`command_runs`)."""
+    return min(whole for whole, _ in command_runs(fmu_dir, repeat, cold=cold))
+
+
+def startup_phases(fmu_dir, repeat, extra=()) -> dict:
+    """The phases of `delta-cosim run` ``extra`` in a fresh process (benchmarks/startup_probe.py), s, best of
+    ``repeat``."""
     best = {}
     for _ in range(repeat):
         with tempfile.TemporaryDirectory() as tmp:
             spawn = time.time()
             out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "startup_probe.py"), str(Path(tmp) / "o"),
-                                  fmu_dir, repr(spawn)], capture_output=True, text=True)
+                                  fmu_dir, repr(spawn), *extra], capture_output=True, text=True)
             total = time.time() - spawn
         line = [s for s in out.stdout.splitlines() if s.startswith("PHASES ")]
         if out.returncode != 0 or not line:
@@ -317,25 +328,35 @@ def main():
                 native = empty_split["planner"] + empty_split["controller"] + per_fmu["plant"] + empty_master
                 print(f"    floor, do-nothing planner and controller (instrumented above) + the native plant's calls "
                       f"+ the master: {_f(native, f)} per step", flush=True)
-    whole = whole_cli(fmu_dir, args.repeat)
-    rest = whole - recorded["DeltaPlant"]
-    print(f"{'whole delta-cosim run (fresh process)':<36} {whole:5.2f} s = {whole / f:,.0f} F; minus its loop "
-          f"(the recording figure above): start-up and outputs {rest:.2f} s = {rest / f:,.0f} F (goal <= 60,000 F)")
-    cold = whole_cli(fmu_dir, args.repeat, cold=True)
-    print(f"{'  the same, plan cache emptied':<36} {cold:5.2f} s = {cold / f:,.0f} F: the planner FMU plans and "
-          f"imports scipy, as a first run does ({cold - whole:+.2f} s)")
-    phases = startup_phases(fmu_dir, args.repeat)
+    print(f"delta-cosim run itself, a fresh process each time, best of {args.repeat}; the loop is what metrics.json "
+          f"records (wall_time_s: instantiation to the last step, the outputs' work during it included):", flush=True)
     parts = [("interpreter", "interpreter start"), ("imports", "imports (command line, build check, master with "
                                                                 "numpy and fmpy)"),
              ("freshness", "FMUs' freshness check"), ("recording_setup", "recording set-up (planner settings, "
                                                                           "observers)"),
              ("open", "FMU files read"), ("instantiate", "FMUs instantiated (their imports)"),
              ("extraction", "of which extraction"), ("initialise", "initialisation (the plan)"),
-             ("loop", "loop"), ("plots", "5 PNGs (what is left to wait for after the loop)"),
-             ("other", "scenario, metrics.json, summary"), ("exit", "exit")]
-    print(f"    fresh process, best of {args.repeat} per phase: "
-          + ", ".join(f"{text} {phases[key] * 1e3:.0f} ms = {phases[key] / f:,.0f} F" for key, text in parts)
-          + f"; total {phases['total']:.2f} s")
+             ("loop", "loop"), ("results_tail", "results.csv's writer after the loop"),
+             ("plots", "5 PNGs after the loop"), ("other", "scenario, metrics.json, summary"), ("exit", "exit")]
+    whole_default = None
+    for label, plant, goal, extra in (("default path", "DeltaPlant", 7.0, ()),
+                                      ("native plant", "DeltaPlantNative", 3.0, ("--plant", "DeltaPlantNative"))):
+        runs = command_runs(fmu_dir, args.repeat, extra)
+        in_loop, whole = min(l for _, l in runs), min(w for w, _ in runs)
+        rest = min(w - l for w, l in runs)
+        whole_default = whole if whole_default is None else whole_default
+        versus = (f"; {in_loop / recorded[plant] - 1:+.0%} on the same loop in-process (goal within +10 %)"
+                  if plant == "DeltaPlant" else "")
+        print(f"  {label:<14} loop {_f(in_loop / STEPS, f)} per step (goal <= {goal:g} F; {in_loop:.2f} s{versus}); whole "
+              f"process {whole:.2f} s; whole minus its loop {rest:.2f} s = {rest / f:,.0f} F (goal <= 60,000 F)",
+              flush=True)
+        phases = startup_phases(fmu_dir, args.repeat, extra)
+        print(f"    phases, best of {args.repeat} each (benchmarks/startup_probe.py): "
+              + ", ".join(f"{text} {phases[key] * 1e3:.0f} ms = {phases[key] / f:,.0f} F" for key, text in parts)
+              + f"; total {phases['total']:.2f} s", flush=True)
+    cold = whole_cli(fmu_dir, args.repeat, cold=True)
+    print(f"{'  the default, plan cache emptied':<36} {cold:5.2f} s = {cold / f:,.0f} F: the planner FMU plans and "
+          f"imports scipy, as a first run does ({cold - whole_default:+.2f} s)")
     wall = in_process(args.repeat)
     print(f"{'in-process loop on components/':<36} {_f(wall / STEPS, f)} per step ({wall:.2f} s, real-time factor "
           f"{STEPS * H / wall:.1f}x)")

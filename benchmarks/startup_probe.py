@@ -1,8 +1,9 @@
 """`delta-cosim run` in this fresh process, timed phase by phase (benchmarks/cosim_speed.py runs it).
 
-Usage: python benchmarks/startup_probe.py OUT_DIR FMU_DIR SPAWN_TIME
+Usage: python benchmarks/startup_probe.py OUT_DIR FMU_DIR SPAWN_TIME [RUN ARGUMENTS...]
 
-SPAWN_TIME is the parent's time.time() just before it started this process. Prints one line,
+SPAWN_TIME is the parent's time.time() just before it started this process; what follows it is passed
+to ``run`` (``--plant DeltaPlantNative``). Prints one line,
 ``PHASES {json}``, in seconds:
 
 - ``interpreter``: from the spawn to this script's first line;
@@ -13,7 +14,8 @@ SPAWN_TIME is the parent's time.time() just before it started this process. Prin
   (orchestrator.tools.run_folder.recording_observers), opening the FMU files (orchestrator.cosim.master.open_fmu),
   instantiating them (FmuBase.instantiate: the extraction, orchestrator.fmi.files.extraction_folder, the library
   and the slave's own imports), initialisation (orchestrator.cosim.master.initialise minus those),
-  the loop (the rest of orchestrator.cosim.master.run), the plots (what is left to wait for of the
+  the loop (the rest of orchestrator.cosim.master.run), the results writer's tail (what is left to wait for
+  of the process writing results.csv once the loop ends: ResultsWriter.finish), the plots (what is left to wait for of the
   process drawing them, orchestrator.outputs.plot_process.PlotProcess.run_plots, which draws them here where
   there is no such process) and the rest of the command (scenario, metrics.json, summary);
 - ``end``: from the spawn to the last line, before the process leaves (as the command line does).
@@ -25,6 +27,9 @@ ENTRY = time.time()
 import json  # noqa: E402
 import sys  # noqa: E402
 
+from orchestrator.outputs import plot_launch  # noqa: E402
+
+plot_launch.start_early()     # as the command line's entry does, before its imports
 T0 = time.perf_counter()
 import fmus.build  # noqa: E402
 import orchestrator.cli as cli  # noqa: E402
@@ -33,13 +38,14 @@ import orchestrator.fmi.base  # noqa: E402
 import orchestrator.fmi.files  # noqa: E402
 import orchestrator.cosim.master  # noqa: E402
 import orchestrator.outputs.plot_process  # noqa: E402
+import orchestrator.outputs.results_writer  # noqa: E402
 
 IMPORT = time.perf_counter() - T0
 
 
-def main(out_dir, fmu_dir, spawn):
+def main(out_dir, fmu_dir, spawn, extra=()):
     spent = dict.fromkeys(("freshness", "recording_setup", "open", "instantiate", "extraction", "initialise", "run",
-                           "plots"), 0.0)
+                           "plots", "results_tail"), 0.0)
 
     def wrap(owner, name, key):
         inner = getattr(owner, name)
@@ -58,16 +64,18 @@ def main(out_dir, fmu_dir, spawn):
                              (orchestrator.cosim.master, "open_fmu", "open"), (orchestrator.fmi.base.FmuBase, "instantiate", "instantiate"),
                              (orchestrator.fmi.files, "extraction_folder", "extraction"),
                              (orchestrator.cosim.master, "initialise", "initialise"), (orchestrator.cosim.master, "run", "run"),
-                             (plots, "run_plots", "plots")):
+                             (plots, "run_plots", "plots"),
+                             (orchestrator.outputs.results_writer.ResultsWriter, "finish", "results_tail")):
         wrap(owner, name, key)
     c0 = time.perf_counter()
-    code = cli.main(["run", "--out", out_dir, "--fmu-dir", fmu_dir])
+    code = cli.main(["run", "--out", out_dir, "--fmu-dir", fmu_dir, *extra])
     command = time.perf_counter() - c0
     phases = {"interpreter": ENTRY - spawn, "imports": IMPORT, "freshness": spent["freshness"],
               "recording_setup": spent["recording_setup"], "open": spent["open"],
               "instantiate": spent["instantiate"], "extraction": spent["extraction"],
               "initialise": spent["initialise"] - spent["instantiate"],
-              "loop": spent["run"] - spent["open"] - spent["initialise"],
+              "loop": spent["run"] - spent["open"] - spent["initialise"] - spent["results_tail"],
+              "results_tail": spent["results_tail"],
               "plots": spent["plots"],
               "other": command - spent["freshness"] - spent["recording_setup"] - spent["run"] - spent["plots"],
               "end": time.time() - spawn, "code": code}
@@ -78,4 +86,4 @@ def main(out_dir, fmu_dir, spawn):
 if __name__ == "__main__":
     from orchestrator.common.process import leave
 
-    leave(main(sys.argv[1], sys.argv[2], float(sys.argv[3])), hard=True)   # as the command line leaves
+    leave(main(sys.argv[1], sys.argv[2], float(sys.argv[3]), sys.argv[4:]), hard=True)   # as the command line leaves

@@ -16,10 +16,10 @@ The names below load on first use (PEP 562), so that importing the package, as t
 imports neither numpy nor fmpy nor matplotlib.
 """
 
-__all__ = ["run", "tune", "identify", "load_scenario", "builtin_scenarios", "Results", "Scenario", "ScenarioError",
+__all__ = ["run", "tune", "identify", "read_results", "load_scenario", "builtin_scenarios", "Results", "Scenario", "ScenarioError",
            "InitialisationError", "FmuFileError", "CosimError"]
 
-_HOMES = {"run": "api", "tune": "api", "identify": "api", "load_scenario": "api", "builtin_scenarios": "api", "Results": "results",
+_HOMES = {"run": "api", "tune": "api", "identify": "api", "read_results": "api", "load_scenario": "api", "builtin_scenarios": "api", "Results": "results",
           "Scenario": "system.scenario", "ScenarioError": "common.errors", "InitialisationError": "common.errors",
           "FmuFileError": "common.errors", "CosimError": "common.errors"}
 """Each public name's module, below this package."""

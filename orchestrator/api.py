@@ -15,7 +15,7 @@ from .system import scenario as scenarios
 from .system.load import load_scenario as load_scenario_file
 from .system.scenario import Scenario
 
-__all__ = ["run", "tune", "identify", "load_scenario", "builtin_scenarios"]
+__all__ = ["run", "tune", "identify", "load_scenario", "builtin_scenarios", "read_results"]
 
 
 def builtin_scenarios() -> dict:
@@ -307,6 +307,50 @@ class RowsObserver:
 
     def finish(self, complete):
         pass
+
+
+def read_results(path):
+    """A saved run: its results file and metrics, as :func:`run` returns them.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A run folder (``delta-cosim run``'s ``--out``: its results.parquet or results.csv, and metrics.json
+        when there is one) or a results file itself.
+
+    Returns
+    -------
+    Results
+        ``time`` (s), ``names``, ``data`` and ``metrics`` (metrics.json's dict, empty without one), so that
+        :meth:`Results.to_pandas` and :meth:`Results.plot` work on it. Floats are bit for bit what the run
+        recorded. ``complete`` is False when the run stopped early (an error.txt beside it, whose first line
+        is :attr:`Results.error`, or metrics.json's ``stopped_by`` names a signal).
+
+    Raises
+    ------
+    ScenarioError
+        No such file or folder, or not a results file (the message names it).
+
+    Examples
+    --------
+    >>> r = orchestrator.read_results("out/run")                  # doctest: +SKIP
+    >>> r.to_pandas()["plant.theta[1]"].max()                    # doctest: +SKIP
+    """
+    import json
+
+    from .outputs.results_file import find_results, read_table
+    from .results import Results
+
+    file = find_results(path)
+    names, time, data = read_table(file)
+    folder = file.parent
+    metrics = json.loads((folder / "metrics.json").read_text()) if (folder / "metrics.json").is_file() else {}
+    error = (folder / "error.txt").read_text().splitlines()[0] if (folder / "error.txt").is_file() else ""
+    stopped = metrics.get("stopped_by")
+    return Results(list(names), time, data, complete=not error and not isinstance(stopped, str), error=error,
+                   wall_time_s=float(metrics.get("wall_time_s", 0.0)), step_size_s=float(metrics.get("step_size_s", 0.0)),
+                   rows_seen=len(time), last_time_s=float(time[-1]) if len(time) else float("nan"),
+                   fmu_steps_s=dict(metrics.get("fmu_steps_s", {})), stopped_by=stopped, metrics=metrics)
 
 
 def as_observer(observer):

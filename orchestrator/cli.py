@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import re
 import sys
 from pathlib import Path
 
-from .common.errors import CosimError, FmuFileError, ScenarioError
+from .common.errors import CosimError, FmuFileError, ResultsWriteError, ScenarioError, Terminated
 from .common.process import leave, write_file
 from .system.scenario import DEFAULT_SCENARIO
 from .tools import analyze, compare, prepare, run_folder, ssp_command
@@ -17,6 +18,9 @@ from .tools.tune import command as tune_command
 
 # numpy, fmpy and the master are imported by the commands that need them, not here: an
 # interrupt while they load is then an interrupt of the command (exit status 130)
+
+WRITE_FAILURES = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
+"""A write that failed for want of room (a full disk, a file-size limit, a quota): not a bug, exit status 1."""
 
 TOOLS = (prepare, run_folder, compare, analyze, ssp_command, sweep_command, tune_command, identify_command)
 """The modules whose ``add_parser`` adds a command (build, run, compare, analyze, export-ssp, sweep, tune,
@@ -118,32 +122,49 @@ def report_crash(exc: BaseException, folder=None, command: str = "") -> int:
 
 def main(argv=None) -> int:
     """The command line: 0 ok; 2 bad input (one line naming the file, the key or member and the reason; an FMU's
-    log may follow); 1 an FMU or the master failed (error.txt), or an unexpected error (crash.txt); 130 Ctrl-C."""
+    log may follow); 1 an FMU or the master failed (error.txt), writing the results failed (a full disk: one line),
+    or an unexpected error (crash.txt); 130 Ctrl-C; 143 SIGTERM (with :func:`entry`'s handler)."""
     try:
         args = build_parser().parse_args(argv)
-    except KeyboardInterrupt:       # building the parser imports as it goes (argparse's gettext): tenths of a second
-        print("delta-cosim: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:    # building the parser imports as it goes (argparse's gettext): tenths of a second
+        return _interrupted(exc)
     try:
         _check_flags(args)
         args.func(args)
+    except ResultsWriteError as exc:
+        print(f"delta-cosim: {exc}", file=sys.stderr)
+        return 1
     except (ScenarioError, FmuFileError, OSError) as exc:
+        if isinstance(exc, OSError) and exc.errno in WRITE_FAILURES and exc.filename is not None:
+            print(f"delta-cosim: {exc.strerror[:1].lower()}{exc.strerror[1:]} writing {exc.filename}", file=sys.stderr)
+            return 1
         if isinstance(exc, OSError) and exc.filename is None:    # not a file the user named: unexpected
             return report_crash(exc, _crash_folder(args), args.command)
         print(f"delta-cosim: error: {refusal(exc, _source(args))}", file=sys.stderr)
         return 2
     except CosimError as exc:
+        if exc.signal_name == "SIGTERM":
+            print(f"delta-cosim: {' '.join(str(exc).split())} (partial results were written)", file=sys.stderr)
+            return 143
         if exc.interrupted:
             print(f"delta-cosim: {exc}\n(partial results were written)", file=sys.stderr)
             return 130
         print(f"delta-cosim: the co-simulation failed: {exc}\n(partial results were written)", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("delta-cosim: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
     except Exception as exc:
         return report_crash(exc, _crash_folder(args), args.command)
     return 0
+
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    """Ctrl-C (130) or SIGTERM (143) outside a run, said in one line."""
+    if isinstance(exc, Terminated):
+        print("delta-cosim: stopped by SIGTERM", file=sys.stderr)
+        return 143
+    print("delta-cosim: interrupted", file=sys.stderr)
+    return 130
 
 
 def entry() -> None:
@@ -153,7 +174,17 @@ def entry() -> None:
     run at all (leave says why). Its figures are only written to files: matplotlib's backend is Agg, chosen
     here before anything imports pyplot (the library chooses none)."""
     os.environ["MPLBACKEND"] = "Agg"
-    leave(main(), hard=True)
+    from .common.process import command_signals
+    from .outputs import plot_launch
+
+    command_signals()
+    if sys.argv[1:2] == ["run"]:       # its figures' process, before the imports (plot_launch says why)
+        plot_launch.start_early()
+    try:
+        code = main()
+    finally:
+        plot_launch.discard_early()
+    leave(code, hard=True)
 
 
 if __name__ == "__main__":

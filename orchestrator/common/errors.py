@@ -40,12 +40,14 @@ class FmuFileError(ValueError):
 
 class CosimError(RuntimeError):
     """The run stopped early; ``results`` holds what was recorded up to then (exit status 1, or 130
-    when ``interrupted``: the user pressed Ctrl-C). ``teardown``: what became of each FMU instance
-    (``Fmu.closed_as``), filled in once they are closed."""
+    when ``interrupted``: the user pressed Ctrl-C, 143 for SIGTERM). ``signal_name``: "SIGINT" or "SIGTERM"
+    when interrupted. ``teardown``: what became of each FMU instance (``Fmu.closed_as``), filled in once
+    they are closed."""
 
     def __init__(self, message: str, results, interrupted: bool = False):
         super().__init__(message)
         self.results, self.interrupted, self.teardown = results, interrupted, {}
+        self.signal_name = "SIGINT" if interrupted else None
 
 
 class FmuTerminated(Exception):
@@ -56,3 +58,20 @@ class FmuTerminated(Exception):
     def __init__(self, instance: str, time: float):
         super().__init__(f"FMU '{instance}' ended the simulation at t = {time:g} s")
         self.instance, self.time = instance, float(time)
+
+
+class ResultsWriteError(RuntimeError):
+    """Writing the results file failed (a full disk, a file-size limit, a folder no longer writable): not a
+    bug. The message is one line naming the file, the OS error and the last time fully in the file (exit
+    status 1); the file holds every row up to that time, whole."""
+
+    def __init__(self, path, reason: str, last_time_s=None):
+        reason = reason[:1].lower() + reason[1:]
+        kept = "no row is in it" if last_time_s is None else f"rows up to t = {last_time_s:.10g} s are in it"
+        super().__init__(f"{reason} writing {path}; {kept}")
+        self.path, self.reason, self.last_time_s = Path(path), reason, last_time_s
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a job scheduler, ``timeout``, a container stopping): handled as Ctrl-C is, the rows so far
+    kept, exit status 143."""

@@ -62,31 +62,37 @@ def remove_all_folders() -> None:
 
 
 class InterruptHolder:
-    """Ctrl-C (SIGINT) during a run: raised while the run goes (:meth:`watch`), noted but not raised
-    while it is wound up (:meth:`hold`), the previous handler back at :meth:`release`.
+    """Ctrl-C (SIGINT) and SIGTERM during a run: raised while the run goes (:meth:`watch`), noted but not
+    raised while it is wound up (:meth:`hold`), the previous handlers back at :meth:`release`.
 
-    ``received`` tells whether an interrupt arrived at all. It matters because an interrupt
-    that lands inside an FMU's own Python code (pythonfmu) surfaces as that FMU's fmi2Fatal,
-    often with no word of the interrupt in its log. Only the main thread can set signal
-    handlers; elsewhere (a worker thread) this does nothing.
+    ``received`` tells whether a signal arrived at all, ``signal_name`` which came first ("SIGINT",
+    "SIGTERM"; None). It matters because an interrupt that lands inside an FMU's own Python code
+    (pythonfmu) surfaces as that FMU's fmi2Fatal, often with no word of the interrupt in its log.
+    SIGTERM (a job scheduler, ``timeout``, a container stopping) is raised as
+    :class:`~orchestrator.common.errors.Terminated`, a KeyboardInterrupt, so that it is wound up as Ctrl-C
+    is. Only the main thread can set signal handlers; elsewhere (a worker thread) this does nothing.
     """
 
+    SIGNALS = ("SIGINT", "SIGTERM")
+
     def __init__(self):
-        self.received, self._previous = False, None
+        self.received, self.signal_name, self._previous = False, None, None
 
     def _install(self, handler) -> None:
         if threading.current_thread() is not threading.main_thread():
             return
-        previous = signal.signal(signal.SIGINT, handler)
+        previous = {name: signal.signal(getattr(signal, name), handler) for name in self.SIGNALS}
         if self._previous is None:
             self._previous = previous
 
-    def _raise(self, signum, frame):
-        self.received = True
-        raise KeyboardInterrupt
-
     def _note(self, signum, frame):
         self.received = True
+        if self.signal_name is None:
+            self.signal_name = signal.Signals(signum).name
+
+    def _raise(self, signum, frame):
+        self._note(signum, frame)
+        raise interrupt(signum)
 
     def watch(self) -> None:
         self._install(self._raise)
@@ -94,9 +100,13 @@ class InterruptHolder:
     def hold(self) -> None:
         self._install(self._note)
 
+    def interrupt(self) -> KeyboardInterrupt:
+        """The exception for the signal received (KeyboardInterrupt, or Terminated for SIGTERM)."""
+        return interrupt(signal.SIGTERM if self.signal_name == "SIGTERM" else signal.SIGINT)
+
     @contextlib.contextmanager
     def deferred(self):
-        """While watching: Ctrl-C inside is noted, and raised on leaving (for work that must be
+        """While watching: a signal inside is noted, and raised on leaving (for work that must be
         done whole or not at all, such as handing a chunk of rows to every observer)."""
         before = self.received
         self.hold()
@@ -105,20 +115,50 @@ class InterruptHolder:
         finally:
             self.watch()
         if self.received and not before:
-            raise KeyboardInterrupt
+            raise self.interrupt()
 
     def release(self) -> None:
         if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+            for name, previous in self._previous.items():
+                signal.signal(getattr(signal, name), previous)
             self._previous = None
 
 
+def interrupt(signum) -> KeyboardInterrupt:
+    """KeyboardInterrupt for SIGINT, :class:`~orchestrator.common.errors.Terminated` for SIGTERM."""
+    from .errors import Terminated
+
+    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def command_signals() -> None:
+    """The command line's signals: from now on SIGTERM raises :class:`~orchestrator.common.errors.Terminated`
+    (a KeyboardInterrupt) in the main thread, as Ctrl-C does, instead of killing the process without a word;
+    and a file-size limit fails the write that passes it (EFBIG, said as such) instead of killing the
+    process with SIGXFSZ."""
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    if hasattr(signal, "SIGXFSZ"):
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+
+def _raise_interrupt(signum, frame):
+    raise interrupt(signum)
+
+
 def write_file(path, text: str) -> None:
-    """Write a small text file whole or not at all (a temporary file renamed over it)."""
+    """Write a small text file whole or not at all (a temporary file renamed over it). A write that fails
+    (a full disk) leaves no temporary file, and its OSError names ``path``."""
     tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
 
 
 def skip_native_exit_handlers() -> bool:

@@ -86,14 +86,20 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     except CosimError as exc:
         exc.teardown = {name: fmu.closed_as for name, fmu in fmus.items()}
         exc.interrupted = exc.interrupted or holder.received
+        exc.signal_name = holder.signal_name if exc.interrupted else None
         raise
     if holder.received:   # Ctrl-C while the finished run was wound up: every row is kept all the same
-        raise KeyboardInterrupt
+        raise holder.interrupt()
     return results
 
 
 def _or(value, default):
     return default if value is None else value
+
+
+def _stopped(holder) -> str:
+    """How the run was stopped: "interrupted by the user" (Ctrl-C) or "stopped by SIGTERM"."""
+    return "stopped by SIGTERM" if holder.signal_name == "SIGTERM" else "interrupted by the user"
 
 
 def _kept(recorder) -> str:
@@ -155,7 +161,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
         except (FmuError, FmuFileError) as exc:
             holder.hold()
             if holder.received:   # the interrupt landed inside an FMU's own code
-                message = f"interrupted by the user before the run started, inside {exc}".splitlines()[0]
+                message = f"{_stopped(holder)} before the run started, inside {exc}".splitlines()[0]
                 raise CosimError(message, results(False, message), interrupted=True) from None
             if isinstance(exc, FmuFileError):
                 raise
@@ -196,7 +202,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             holder.hold()
             recorder.finish(False)
             if holder.received:   # the interrupt landed inside the FMU's own code
-                message = (f"run interrupted by the user at t = {t:.6g} s, inside FMU '{exc.instance}' "
+                message = (f"run {_stopped(holder)} at t = {t:.6g} s, inside FMU '{exc.instance}' "
                            f"({exc.call}), which answered fmi2Fatal; {_kept(recorder)}")
                 raise CosimError(message, results(False, message), interrupted=True) from None
             message = f"{exc}\n{_kept(recorder)}"
@@ -206,7 +212,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             # before anything else is done
             holder.hold()
             recorder.finish(False)
-            message = f"run interrupted by the user at t = {t:.6g} s; {_kept(recorder)}"
+            message = f"run {_stopped(holder)} at t = {t:.6g} s; {_kept(recorder)}"
             raise CosimError(message, results(False, message), interrupted=True) from None
         finally:
             holder.hold()               # from here to the last FMU closed, Ctrl-C is noted, not raised

@@ -4,7 +4,7 @@ The master produces one row per communication point (every output of every FMU,
 in scenario order). A :class:`Recorder` collects the rows and hands them on every
 :data:`CHUNK` rows as numpy arrays to its observers, so nothing holds the whole run
 unless an observer chooses to (:class:`MemoryObserver`, for short runs driven from
-Python). The command line streams to disk with :class:`orchestrator.outputs.results_csv.CsvWriter` and computes its
+Python). The command line streams to disk with :class:`orchestrator.outputs.results_writer.ResultsWriter` and computes its
 metrics and plot data from the same chunks, so memory stays flat however long the
 run (docs/reliability.md).
 
@@ -13,7 +13,8 @@ steps, each FMU instance's own communication step in s), ``chunk(k, t, rows)`` (
 indices, times in s, rows) and ``finish(complete)``; the recorder flushes what it
 holds before ``finish``, also when the run fails or is interrupted. An observer may also
 have ``check(names, where)``, called before the FMUs are initialised, to refuse a scenario
-whose signals it cannot find.
+whose signals it cannot find, and ``column_types(kinds)``, called before ``start`` with each column's FMI
+type (None: every column a float), to write typed columns.
 """
 from __future__ import annotations
 
@@ -90,6 +91,8 @@ class Recorder:
         self._typed = kinds is not None and not all(is_float(k) for k in kinds)
         self._new_chunk(self._k0)
         for obs in self.observers:
+            if hasattr(obs, "column_types"):
+                obs.column_types(None if kinds is None else list(kinds))
             obs.start(list(names), steps, dict(fmu_steps))
 
     def add(self, k: int, t: float, row) -> None:
@@ -186,10 +189,10 @@ class MemoryObserver:
         """(time (rows,), data (rows, columns))."""
         if not self._t:
             return np.zeros(0), np.zeros((0, len(self.names)))
-        return np.concatenate(self._t), _numeric(np.concatenate(self._rows))
+        return np.concatenate(self._t), numeric(np.concatenate(self._rows))
 
 
-def _numeric(data: np.ndarray) -> np.ndarray:
+def numeric(data: np.ndarray) -> np.ndarray:
     """Typed rows as floats when every value is a number a float holds exactly (integers within 2**53, as
     Booleans 0/1 are); otherwise as they are (an object array: Strings, Binary, big integers)."""
     if data.dtype != object:

@@ -5,7 +5,8 @@
   in a temporary folder inside the cache and renamed into place, so a folder under its key is
   always complete, also when two processes extract the same file at once. Only for FMUs whose
   policy shares one extraction per process (pythonfmu's: :mod:`orchestrator.fmi.policy`); their
-  own Python code compiles into the extraction once, not on every run.
+  own Python code is compiled to bytecode in the extraction once (:func:`compile_sources`), not on every
+  run, also where PYTHONDONTWRITEBYTECODE keeps the interpreter from writing it.
 
 The folder is ``$DELTA_COSIM_CACHE`` if set, else ``$XDG_CACHE_HOME/delta-cosim``, else
 ``~/.cache/delta-cosim``; extractions go to its ``extracted/``. When it cannot be written the
@@ -30,6 +31,7 @@ from components.cache_folder import cache_folder
 
 KEEP_EXTRACTIONS = 40
 _DONE = ".delta-cosim-extracted"
+_COMPILED = ".delta-cosim-compiled"
 _HELD = {}
 """{extraction folder: the open marker file whose shared lock this process holds until it exits}."""
 
@@ -54,6 +56,8 @@ def extraction(path, extract):
     for _ in range(3):      # another process may prune the folder between finding it and holding it
         if (target / _DONE).is_file() and _hold(target):
             _touch(target)
+            if not (target / _COMPILED).is_file():      # made before the bytecode was compiled in
+                compile_sources(target)
             return str(target)
         if not _extract_into(target, path, extract):
             return None
@@ -73,6 +77,7 @@ def _extract_into(target: Path, path: Path, extract) -> bool:
         return False
     try:
         extract(str(path), unzipdir=work)
+        compile_sources(Path(work))
         Path(work, _DONE).write_text(f"{path}\n")
         os.rename(work, target)
     except OSError:
@@ -82,6 +87,26 @@ def _extract_into(target: Path, path: Path, extract) -> bool:
         shutil.rmtree(work, ignore_errors=True)
         raise
     return True
+
+
+def compile_sources(folder: Path) -> None:
+    """Compile the Python files under ``folder``/resources to bytecode beside them (``__pycache__``), as
+    an install does: a pythonfmu FMU imports its slave's modules from there on every instantiation, and
+    compiling them from source took 60 ms of each run's instantiation where PYTHONDONTWRITEBYTECODE is set
+    (the interpreter then never writes bytecode itself). A file that does not compile is left as it is: the
+    FMU's own import reports it."""
+    import compileall
+
+    resources = folder / "resources"
+    if resources.is_dir():
+        try:
+            compileall.compile_dir(str(resources), quiet=2)
+        except OSError:
+            return
+    try:
+        (folder / _COMPILED).touch()
+    except OSError:
+        pass
 
 
 def _hold(target: Path) -> bool:

@@ -14,7 +14,7 @@ import struct
 import sys
 from pathlib import Path
 
-from ..common.process import cpus, other_cpu, pin
+from ..common.process import cpus, pin
 from . import figures, plots
 
 _HEADER = struct.Struct("<cq")
@@ -31,23 +31,11 @@ class PlotProcess:
     """
 
     def __init__(self):
-        import subprocess
-        import tempfile
+        from . import plot_launch
 
-        self._err = tempfile.TemporaryFile()
         self._prepared = None
-        env = {**os.environ, "MPLBACKEND": "Agg"}       # a process of its own, which only writes files
-        self._cpus = None       # this process's CPUs, while the drawing process is kept off the run's core
-        try:
-            self._proc = subprocess.Popen([sys.executable, "-c", f"from {__name__} import plot_from_pipe; "
-                                           "plot_from_pipe()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                          stderr=self._err, env=env, start_new_session=hasattr(os, "killpg"))
-        except OSError:
-            self._proc = None
-            return
-        cpu = other_cpu()       # while the run goes, not on its core (process.other_cpu says why)
-        if cpu is not None and pin(self._proc.pid, {cpu}):
-            self._cpus = cpus()
+        self._proc, self._err, self._cpus = plot_launch.take_early() or plot_launch.launch()
+        # _cpus: this process's CPUs, while the drawing process is kept off the run's core
 
     def _send(self, kind: bytes, message) -> None:
         data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
@@ -81,6 +69,9 @@ class PlotProcess:
             self._proc.wait()
             self._err.seek(0)
             said = self._err.read().decode(errors="replace").strip()[-2000:]
+            failure = _write_failure(said)
+            if failure is not None:
+                raise failure
             raise RuntimeError(f"the process drawing the plots in {out_dir} failed: {said or self._proc.returncode}")
         import threading
 
@@ -95,25 +86,21 @@ class PlotProcess:
         return None if self._proc is None else self._proc.pid
 
     def unpin(self) -> None:
-        """Let the drawing process run on every CPU this one may: it was kept off the run's core while
-        the run went (:func:`~orchestrator.common.process.other_cpu`); :meth:`run_plots` calls this."""
-        if self._proc is not None and self._cpus:
-            pin(self._proc.pid, self._cpus)
+        """Let the drawing process and this one run on every CPU this one may: they were kept apart while
+        the run went (:func:`~orchestrator.outputs.plot_launch.launch`); :meth:`run_plots` calls this."""
+        if self._cpus:
+            pin(0, self._cpus)
+            if self._proc is not None:
+                pin(self._proc.pid, self._cpus)
 
     def close(self) -> None:
         """Stop the drawing process, which has nothing to draw (the run did not get to its plots); it may
         still be importing matplotlib, which is not worth waiting for. Its forked half, if any, goes with it
         (they are a process group of their own)."""
         if self._proc is not None:
-            try:                         # its own process group (start_new_session): it and its forked half
-                os.killpg(self._proc.pid, signal.SIGKILL)
-            except (AttributeError, OSError):
-                self._proc.kill()
-            self._proc.wait()
-            try:
-                self._proc.stdin.close()
-            except OSError:
-                pass
+            from .plot_launch import stop
+
+            stop(self._proc, self._cpus)
             self._proc = None
 
 
@@ -159,8 +146,11 @@ def plot_from_pipe() -> None:
     import gc
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)      # for the run, which stops this process itself
+    if hasattr(signal, "SIGXFSZ"):                     # a size limit fails the write (said), not this process
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    gc.disable()            # short-lived: collections would only cost time (matplotlib's import included), memory stays small
     plots.pyplot()
-    gc.disable()            # a short-lived process: collections would only cost time, memory stays small
     stdin = sys.stdin.buffer
     message, child, to_child, done, mine = _read(stdin), None, None, None, []
     code = 0
@@ -205,10 +195,8 @@ def plot_from_pipe() -> None:
                     figure.draw(data, out_dir)
                 break
             message = _read(stdin)
-    except BaseException:
-        import traceback
-
-        traceback.print_exc()
+    except BaseException as exc:
+        _say_failure(exc)
         code = 1
     if child is not None:
         if to_child is not None:
@@ -280,10 +268,8 @@ def _draw_in_copy(theirs, data_end, ready, done) -> None:
                 data, out_dir = _message(message[1])
                 for figure in theirs:
                     figure.draw(data, out_dir)
-    except BaseException:
-        import traceback
-
-        traceback.print_exc()
+    except BaseException as exc:
+        _say_failure(exc)
         code = 1
     sys.stderr.flush()
     try:
@@ -291,6 +277,32 @@ def _draw_in_copy(theirs, data_end, ready, done) -> None:
     except OSError:                      # the other half is gone (stopped by the run): nobody to tell
         pass
     os._exit(code)
+
+
+WRITE_FAILED = "delta-cosim: write failed\t"
+"""How the drawing process says on stderr that a figure could not be written for want of room (then the
+error number, the OS's words and the file, tab-separated): :meth:`PlotProcess.run_plots` raises that OSError."""
+
+
+def _say_failure(exc: BaseException) -> None:
+    """A drawing that failed, on stderr: a write without room as :data:`WRITE_FAILED`, anything else as its traceback."""
+    import errno
+
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT) and exc.filename:
+        sys.stderr.write(f"{WRITE_FAILED}{exc.errno}\t{exc.strerror}\t{exc.filename}\n")
+        return
+    import traceback
+
+    traceback.print_exc()
+
+
+def _write_failure(said: str):
+    """The OSError a :data:`WRITE_FAILED` line in ``said`` tells of, or None."""
+    for line in said.splitlines():
+        if line.startswith(WRITE_FAILED):
+            number, words, name = line[len(WRITE_FAILED):].split("\t", 2)
+            return OSError(int(number), words, name)
+    return None
 
 
 def _share(made) -> tuple:

@@ -43,13 +43,24 @@ def lay_out(fig):
 def save_figure(fig, path):
     """Lay ``fig`` out, save it to ``path`` at :data:`DPI` and close it. A PNG is rendered by matplotlib as
     always and encoded by :func:`~orchestrator.outputs.png.write_png` (the same pixels, in less than half
-    of Pillow's time); other formats are matplotlib's own."""
-    import io
-
+    of Pillow's time); other formats are matplotlib's own. A write that fails leaves no part of the file,
+    and its OSError names it."""
     import matplotlib
 
     lay_out(fig)
     path = Path(path)
+    try:
+        _save(fig, path, matplotlib)
+    except OSError as exc:        # a full disk: no half-written figure left, and the error names the file
+        path.unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
+    pyplot().close(fig)
+    return path
+
+
+def _save(fig, path: Path, matplotlib) -> None:
+    import io
+
     if path.suffix.lower() == ".png":
         pixels = io.BytesIO()
         fig.savefig(pixels, dpi=DPI, format="rgba")
@@ -62,8 +73,6 @@ def save_figure(fig, path):
             fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
     else:
         fig.savefig(path, dpi=DPI)
-    pyplot().close(fig)
-    return path
 
 
 MAX_BUCKETS = TIME_AXES_PIXELS

@@ -57,4 +57,6 @@ def scenario_document(scenario: Scenario) -> dict:
         doc["inputs"] = [{"file": i.file, "fmu": i.fmu} for i in scenario.inputs]
     if scenario.metrics:
         doc["metrics"] = copy.deepcopy(scenario.metrics)
+    if scenario.outputs:
+        doc["outputs"] = dict(scenario.outputs)
     return doc

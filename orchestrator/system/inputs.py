@@ -1,4 +1,5 @@
-"""Inputs from a file: a CSV table of time (s) and input values, fed to one FMU as fmpy's ``Input`` does.
+"""Inputs from a file: a CSV (or Parquet, :mod:`orchestrator.system.table_files`) table of time (s) and input
+values, fed to one FMU as fmpy's ``Input`` does.
 
 The first column is the time in s, non-decreasing; each other column names an input of the
 FMU (contract names go through its port map; an array's element as ``u[2]``). At a time t:
@@ -15,13 +16,12 @@ or the row, and the value.
 """
 from __future__ import annotations
 
-import csv
 import math
 from bisect import bisect_right
-from pathlib import Path
 
 from ..common.errors import ScenarioError
 from ..fmi.values import from_text, is_float
+from .table_files import read_rows
 
 
 class InputTable:
@@ -52,14 +52,7 @@ class InputTable:
 def read_input_file(path, fmu, where: str) -> InputTable:
     """The input file at ``path`` for ``fmu`` (checked against its inputs and their types); ScenarioError
     naming ``where`` and the column, row or value otherwise."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{where}: no such file") from None
-    except (UnicodeDecodeError, OSError) as exc:
-        raise ScenarioError(f"{where}: cannot be read as a CSV text file ({exc})") from None
-    rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
+    rows = read_rows(path, where)
     if len(rows) < 2:
         raise ScenarioError(f"{where}: needs a header (time, then input names) and at least one row")
     header = [c.strip() for c in rows[0]]

@@ -85,6 +85,7 @@ class Scenario:
     transforms: dict = field(default_factory=dict)
     """{(from, to): (factor, offset)} of the connections that carry a linear transformation: to = factor * from
     + offset, in the units the master sees (SI through port maps)."""
+    outputs: dict = field(default_factory=dict)     #: ``[outputs]``: ``format`` of the results file (csv, parquet)
 
     @property
     def built_in(self) -> tuple:
@@ -195,8 +196,8 @@ def _pairs(raw, key, source):
 
 def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed TOML document and build a :class:`Scenario`."""
-    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs", "tune"),
-                source)
+    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs", "tune",
+                                        "outputs"), source)
     if not isinstance(data.get("tune", {}), dict):     # read by delta-cosim tune only; every other command ignores it
         raise ScenarioError(f"{source}: [tune] must be a table, got {shown(data['tune'])}")
     master = data.get("master", {})
@@ -284,7 +285,22 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
         raise ScenarioError(f"{source}: [master].scheme = {scheme!r} must be one of {list(SCHEMES)}")
     inputs = _inputs(data.get("inputs", []), names, source, base_dir)
     return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source,
-                    tolerance, iterations, inputs, scheme, transforms)
+                    tolerance, iterations, inputs, scheme, transforms, _outputs(data.get("outputs", {}), source))
+
+
+OUTPUT_FORMATS = ("csv", "parquet")
+"""``[outputs] format``: the results file a run writes, results.csv or results.parquet."""
+
+
+def _outputs(raw, source) -> dict:
+    """The ``[outputs]`` table: ``format`` ("csv", the default, or "parquet")."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: [outputs] must be a table, got {shown(raw)}")
+    _check_keys("[outputs]", raw, ("format",), source)
+    fmt = raw.get("format", "csv")
+    if fmt not in OUTPUT_FORMATS:
+        raise ScenarioError(f"{source}: [outputs].format = {shown(fmt)} must be one of {list(OUTPUT_FORMATS)}")
+    return dict(raw)
 
 
 def _connections(raw, source) -> tuple:

@@ -38,6 +38,9 @@ def add_run_options(parser, name: str) -> None:
     parser.add_argument("--output-interval", type=float, metavar="S",
                         help="write a row of results.csv every S seconds, a multiple of the master step "
                              "(default: every step); the metrics still use every step")
+    parser.add_argument("--format", choices=("csv", "parquet"),
+                        help="the results file: results.csv or results.parquet (typed columns, zstd; needs the "
+                             "'parquet' extra); default: the scenario's [outputs] format, else csv")
     add_fmu_dir(parser)
 
 

@@ -41,7 +41,8 @@ def cmd_compare(args) -> None:
     for mode in ("cartesian", "combined"):
         scenario = scenario_from_args(args, mode)
         paths = built_fmus(args.fmu_dir, scenario)
-        metrics[mode], runs[mode] = run_into_folder(scenario, paths, out / mode, mode, args.output_interval)
+        metrics[mode], runs[mode] = run_into_folder(scenario, paths, out / mode, mode, args.output_interval,
+                                                     fmt=args.format)
     reduction = reduction_percent(metrics["cartesian"], metrics["combined"])
     doc = {"cartesian": metrics["cartesian"], "combined": metrics["combined"], "reduction_percent": reduction,
            "paper": {"reduction_percent": PAPER_REDUCTION_PERCENT}}

@@ -29,6 +29,30 @@ def output_every(scenario, output_interval) -> int:
     return every
 
 
+def results_path(out_dir: Path, scenario, fmt=None) -> Path:
+    """The results file of a run of ``scenario`` in ``out_dir``: results.csv or results.parquet, by ``fmt``
+    (``--format``) or else the scenario's ``[outputs] format``. Parquet needs pyarrow (the ``parquet``
+    extra): without it, a ScenarioError naming the extra."""
+    from ..outputs.results_writer import FORMATS
+
+    fmt = fmt or scenario.outputs.get("format", "csv")
+    if fmt not in FORMATS:
+        raise ScenarioError(f"format {fmt!r} must be one of {list(FORMATS)}", argument="format")
+    if fmt == "parquet" and not _installed("pyarrow"):
+        raise ScenarioError("format 'parquet' needs pyarrow, which is not installed: pip install "
+                            "'delta-cosim[parquet]'", argument="format")
+    return Path(out_dir) / f"results.{fmt}"
+
+
+def _installed(module: str) -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):       # ValueError: sys.modules holds None for it (import blocked)
+        return False
+
+
 def metrics_observer(scenario):
     """(the observer that computes a run's metrics, the planner's mode, its waypoints (m)): the scenario's
     [metrics] (:class:`~orchestrator.outputs.metrics.MetricsObserver`), or only the generic ones without it."""
@@ -43,14 +67,14 @@ def metrics_observer(scenario):
 
 
 def recording_observers(scenario, csv_path: Path, every: int = 1):
-    """What ``run`` records a scenario with: [results.csv streamed by a background writer (a row
+    """What ``run`` records a scenario with: [results.csv (or .parquet, by ``csv_path``) streamed by a background writer (a row
     every ``every`` master steps), the metrics (:func:`metrics_observer`), the plot data], the planner's
     mode and its waypoints (m). The speed benchmark records with the same."""
     from ..outputs.plots import PlotData
-    from ..outputs.results_csv import CsvWriter
+    from ..outputs.results_writer import ResultsWriter
 
     metrics, mode, waypoints = metrics_observer(scenario)
-    observers = [CsvWriter(csv_path, every), metrics, PlotData(scenario.metrics, scenario.step_size)]
+    observers = [ResultsWriter(csv_path, every), metrics, PlotData(scenario.metrics, scenario.step_size)]
     return observers, mode, waypoints
 
 
@@ -70,9 +94,11 @@ def tell(line: str) -> None:
 
 
 def run_into_folder(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None,
-             plotter=None):
+             plotter=None, fmt=None):
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
 
+    ``fmt``: the results file's format (:func:`results_path`; None: the scenario's). An interrupted run
+    (Ctrl-C, SIGTERM) keeps its rows and writes metrics.json for them, ``stopped_by`` the signal's name.
     ``realtime``: a real-time factor to pace the run at (None: as fast as it goes). ``plotter``: the
     :class:`~orchestrator.outputs.plot_process.PlotProcess` that draws the plots (started here when not given; the
     sooner it starts, the more of its matplotlib import the run hides)."""
@@ -80,19 +106,23 @@ def run_into_folder(scenario, paths, out_dir: Path, label: str, output_interval=
 
     plotter = plotter or (PlotProcess() if plots and scenario.metrics else None)
     try:
-        return _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots)
+        return _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots, fmt)
     finally:
         if plotter is not None:
             plotter.close()
 
 
-def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots=True):
+def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots=True, fmt=None):
     from ..cosim.master import run
     from ..cosim.realtime import Pacer
 
     every = output_every(scenario, output_interval)
+    target = results_path(out_dir, scenario, fmt)
     out_dir.mkdir(parents=True, exist_ok=True)
-    observers, mode, waypoints = recording_observers(scenario, out_dir / "results.csv", every)
+    for other in out_dir.glob("results.*"):     # an earlier run's, in the other format: the folder holds one run
+        if other.suffix in (".csv", ".parquet") and other != target:
+            other.unlink()
+    observers, mode, waypoints = recording_observers(scenario, target, every)
     _, metrics, plot_data = observers
     title = f"({mode})" if mode else ""            # the figures' (the progress bar keeps ``label``)
     if plotter is not None and scenario.metrics:     # it makes the figures while the run goes
@@ -103,6 +133,10 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     except CosimError as exc:
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
         write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")
+        if exc.interrupted and exc.results.rows_seen:
+            partial = run_summary(metrics, exc.results, pacer)
+            partial["stopped_by"] = exc.signal_name
+            write_file(out_dir / "metrics.json", json.dumps(partial, indent=2) + "\n")
         raise
     summary = run_summary(metrics, results, pacer)
     if results.stopped_by is not None:
@@ -157,17 +191,17 @@ def cmd_run(args) -> None:
         if factor is not None and not factor > 0.0:
             raise ScenarioError(f"realtime_factor {factor!r} must be a number > 0", argument="realtime_factor")
         metrics, _ = run_into_folder(scenario, paths, out, "run", args.output_interval, realtime=factor,
-                                     plotter=plotter)
+                                     plotter=plotter, fmt=args.format)
     finally:
         plotter.close()
-    print(summary(metrics, out))
+    print(summary(metrics, out, results_path(out, scenario, args.format).name))
 
 
 def _joints(values, scale: float = 1.0, digits: int = 3) -> str:
     return " ".join(f"{x * scale:9.{digits}f}" for x in values)
 
 
-def summary(metrics: dict, out_dir: Path) -> str:
+def summary(metrics: dict, out_dir: Path, results_name: str = "results.csv") -> str:
     """What ``run`` prints: the steps and the wall time, then (with [metrics]) the plan and each joint's
     tracking errors (mrad), torques (N*m) and torque rates (N*m/s), and what was written where."""
     f = _joints
@@ -177,7 +211,7 @@ def summary(metrics: dict, out_dir: Path) -> str:
     lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms"
              f"{rates} in {metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
     if "peak_tracking_error_rad" not in metrics:      # a run without [metrics]: it only recorded
-        lines.append(f"written to {out_dir}/ (results.csv, metrics.json, outputs.png)")
+        lines.append(f"written to {out_dir}/ ({metrics.get('results_file', 'results.csv')}, metrics.json, outputs.png)")
         return "\n".join(lines)
     if "plan_duration_s" in metrics:
         scale = metrics.get("plan_time_scale", 1.0)
@@ -193,5 +227,5 @@ def summary(metrics: dict, out_dir: Path) -> str:
         lines.append(f"peak ref jerk [rad/s^3]    {f(metrics['peak_ref_jerk_rad_per_s3'], 1, 1)}")
     if "peak_path_deviation_m" in metrics:
         lines.append(f"peak path deviation from the straight segments: {metrics['peak_path_deviation_m'] * 1e3:.3f} mm")
-    lines.append(f"written to {out_dir}/ (results.csv, metrics.json, *.png)")
+    lines.append(f"written to {out_dir}/ ({metrics.get('results_file', 'results.csv')}, metrics.json, *.png)")
     return "\n".join(lines)

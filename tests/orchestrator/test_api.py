@@ -11,7 +11,7 @@ import pytest
 import orchestrator
 from orchestrator.cli import main
 from orchestrator.common.errors import ScenarioError
-from orchestrator.outputs.results_csv import CsvWriter
+from orchestrator.outputs.results_writer import CsvWriter
 
 STOP = 0.2                     # s: 401 rows at 0.5 ms
 VARYING = ("wall_time_s", "real_time_factor")
