@@ -19,12 +19,10 @@ _EARLY = []
 
 def launch():
     """(the drawing process, its stderr file, the CPUs this process may run on when it was kept off this
-    one's core, else None); the process is None when it cannot be started.
-
-    While the run goes, the drawing process runs on one CPU and this process on the others (where there
-    are two or more): left free, Linux moved the run onto the drawing process's CPU at times, while that
-    one imported matplotlib, and the native plant's loop took 0.8 s instead of 0.6.
-    :meth:`PlotProcess.unpin` gives both back every CPU."""
+    one's core, else None); the process is None when it cannot be started. While the run goes, the drawing
+    process runs on one CPU, not this one's (:func:`~orchestrator.common.process.other_cpu`);
+    :meth:`PlotProcess.unpin` gives it back every CPU. (Pinning the run itself to the others as well was
+    measured, and made the default path's loop slower, 1.65 s against 1.47 s at best of eight.)"""
     from ..common.process import cpus, other_cpu, pin
 
     err = tempfile.TemporaryFile()
@@ -37,8 +35,6 @@ def launch():
         return None, err, None
     cpu = other_cpu()       # while the run goes, not on its core (process.other_cpu says why)
     mine = cpus() if cpu is not None and pin(proc.pid, {cpu}) else None
-    if mine:
-        pin(0, set(mine) - {cpu})
     return proc, err, mine
 
 
@@ -56,20 +52,15 @@ def take_early():
 def discard_early() -> None:
     """Stop a process :func:`start_early` started that nobody took (the command did not get to its run)."""
     while _EARLY:
-        proc, _, mine = _EARLY.pop()
+        proc = _EARLY.pop()[0]
         if proc is not None:
-            stop(proc, mine)
+            stop(proc)
 
 
-def stop(proc, mine=None) -> None:
-    """Stop the drawing process ``proc`` and its forked half (a process group of their own), wait for it,
-    and give this process back the CPUs ``mine`` (from :func:`launch`)."""
+def stop(proc) -> None:
+    """Stop the drawing process ``proc`` and its forked half (a process group of their own), and wait for it."""
     import signal
 
-    from ..common.process import pin
-
-    if mine:
-        pin(0, mine)
     try:
         os.killpg(proc.pid, signal.SIGKILL)
     except (AttributeError, OSError):

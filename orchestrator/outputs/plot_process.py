@@ -86,12 +86,10 @@ class PlotProcess:
         return None if self._proc is None else self._proc.pid
 
     def unpin(self) -> None:
-        """Let the drawing process and this one run on every CPU this one may: they were kept apart while
+        """Let the drawing process run on every CPU this one may: it was kept off the run's core while
         the run went (:func:`~orchestrator.outputs.plot_launch.launch`); :meth:`run_plots` calls this."""
-        if self._cpus:
-            pin(0, self._cpus)
-            if self._proc is not None:
-                pin(self._proc.pid, self._cpus)
+        if self._proc is not None and self._cpus:
+            pin(self._proc.pid, self._cpus)
 
     def close(self) -> None:
         """Stop the drawing process, which has nothing to draw (the run did not get to its plots); it may
@@ -100,7 +98,7 @@ class PlotProcess:
         if self._proc is not None:
             from .plot_launch import stop
 
-            stop(self._proc, self._cpus)
+            stop(self._proc)
             self._proc = None
 
 

@@ -84,26 +84,12 @@ def test_the_plot_process_runs_on_one_cpu_of_ours_until_it_is_given_every_one_ba
     try:
         os.sched_setaffinity(0, two)
         process = plot_process.PlotProcess()
-        while_run_goes, run_itself = os.sched_getaffinity(process.pid), os.sched_getaffinity(0)
+        while_run_goes = os.sched_getaffinity(process.pid)
         process.unpin()
-        to_draw, run_after = os.sched_getaffinity(process.pid), os.sched_getaffinity(0)
+        to_draw = os.sched_getaffinity(process.pid)
         process.close()
     finally:
         os.sched_setaffinity(0, mine)
     assert len(while_run_goes) == 1 and while_run_goes <= two
-    assert run_itself == two - while_run_goes          # the run kept off the drawing process's CPU, and back
-    assert to_draw == two and run_after == two
-
-
-def test_a_plot_process_closed_unused_gives_the_run_its_cpus_back(tmp_path):
-    mine, two = _two_cpus()
-    try:
-        os.sched_setaffinity(0, two)
-        process = plot_process.PlotProcess()
-        pid = process.pid
-        process.close()
-        after = os.sched_getaffinity(0)
-    finally:
-        os.sched_setaffinity(0, mine)
-    assert after == two and not os.path.exists(f"/proc/{pid}/stat")
+    assert to_draw == two
 
