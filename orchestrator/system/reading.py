@@ -2,8 +2,8 @@
 text, and the numbers TOML gives.
 
 * :func:`scenario_kind` is the one dispatch point of ``delta-cosim run FILE``: by suffix, "toml", "fmu",
-  "ssp" or "osp" (an ``OspSystemStructure.xml``, or a folder holding one); a suffix it does not know is
-  read as TOML.
+  "ssp" or "osp" (an .xml file whose root is ``<OspSystemStructure>``, whatever its name, or a folder holding
+  ``OspSystemStructure.xml``); a suffix it does not know is read as TOML.
 * :func:`toml_text` is a file's text, or a ScenarioError naming the file and why it is not TOML text:
   "binary file: not a TOML scenario", or the byte offset (line, column) that is not UTF-8.
 * :func:`check_numbers` refuses what tomllib gives but no scenario key can use, naming the key: a float
@@ -25,12 +25,38 @@ _INT64 = 2 ** 63
 
 
 def scenario_kind(path) -> str:
-    """What ``delta-cosim run PATH`` reads PATH as: "fmu", "ssp", "osp" (a file ``...OspSystemStructure.xml``,
-    or a folder holding ``OspSystemStructure.xml``) or "toml" (a .toml file, and any other suffix)."""
+    """What ``delta-cosim run PATH`` reads PATH as: "fmu", "ssp", "osp" (an .xml file whose root element is
+    ``<OspSystemStructure>``, whatever its name, as libcosim's ``load_osp_config`` reads any file; or a folder
+    holding ``OspSystemStructure.xml``) or "toml" (a .toml file, and any other suffix). An .xml file with
+    another root element is a ScenarioError naming it."""
     path = Path(path)
-    if path.name.endswith(OSP_FILE) or (_is_dir(path) and _is_file(path / OSP_FILE)):
+    if _is_dir(path) and _is_file(path / OSP_FILE):
         return "osp"
+    if path.suffix.lower() == ".xml" and _is_file(path):
+        return _xml_kind(path)
+    if path.name.endswith(OSP_FILE):
+        return "osp"                 # not there: read_osp says so
     return _SUFFIXES.get(path.suffix.lower(), "toml")
+
+
+def _xml_kind(path: Path) -> str:
+    """"osp" for an OSP system structure, by its root element; any other root element is refused, naming it."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        _, root = next(ET.iterparse(str(path), events=("start",)))
+    except (ET.ParseError, StopIteration) as exc:
+        raise ScenarioError(f"{path}: not well-formed XML ({exc}): not an OSP system structure") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    name = root.tag.rsplit("}", 1)[-1]
+    if name == "OspSystemStructure":
+        return "osp"
+    if name == "SystemStructureDescription":
+        raise ScenarioError(f"{path}: an SSD on its own (root element <{name}>) is not read: run the .ssp archive "
+                            f"that holds it as SystemStructure.ssd with its FMUs")
+    raise ScenarioError(f"{path}: the root element is <{name}>: an .xml scenario must be an OSP system structure "
+                        f"(<OspSystemStructure>)")
 
 
 def _is_dir(path: Path) -> bool:

@@ -140,3 +140,27 @@ def test_without_an_end_time_the_stop_time_is_asked_for(fmu_paths, tmp_path, cap
     assert main(["run", str(folder), "--out", str(tmp_path / "out")]) == 2
     assert "no <EndTime>: give the stop time with --stop-time" in capsys.readouterr().err
     assert read_osp(folder, stop_time=0.01).stop_time == 0.01
+
+
+def test_a_structure_under_any_file_name_runs_as_under_its_own(fmu_paths, tmp_path, capsys):
+    """libcosim's load_osp_config takes any file (its own test data: OspSystemStructure_Bond.xml, ...): read by
+    its root element, it gives the same rows; an .xml with another root is refused naming it."""
+    folder = _structure(tmp_path / "named", fmu_paths)
+    renamed = folder / "OspSystemStructure_Star.xml"
+    shutil.copy(folder / "OspSystemStructure.xml", renamed)
+    for name, path in (("own", folder / "OspSystemStructure.xml"), ("other", renamed)):
+        assert main(["run", str(path), "--stop-time", "0.05", "--out", str(tmp_path / name)]) == 0
+    assert (tmp_path / "own" / "results.csv").read_bytes() == (tmp_path / "other" / "results.csv").read_bytes()
+    capsys.readouterr()
+    stranger = folder / "settings.xml"
+    stranger.write_text('<?xml version="1.0"?><Settings xmlns="urn:x"><a/></Settings>')
+    ssd = folder / "system.xml"
+    ssd.write_text('<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"'
+                   ' version="1.0" name="s"/>')
+    for path, said in ((stranger, "the root element is <Settings>"), (ssd, "an SSD on its own"),
+                       (folder / "broken.xml", "not well-formed XML")):
+        if path.name == "broken.xml":
+            path.write_text("<OspSystemStructure")
+        assert main(["run", str(path), "--out", str(tmp_path / "refused")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and str(path) in err and said in err, err
