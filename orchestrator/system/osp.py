@@ -26,6 +26,7 @@ transformation, a source that is not a local file, an element it does not know.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
@@ -101,8 +102,27 @@ def read_osp(path, stop_time=None) -> Scenario:
         own = [s.step_size for s in specs if s.step_size is not None]
         step = min(own) if own else DEFAULT_BASE_STEP
     check_times(start, float(stop), step, str(file))
+    specs, notes = _decimated(specs, step, file)
     return Scenario(tuple(specs), tuple(pairs), (), start, float(stop), step, {}, str(file), None, None, (),
-                    "jacobi", transforms)
+                    "jacobi", transforms, notes=notes)
+
+
+def _decimated(specs, base: float, file: Path) -> tuple:
+    """The simulators' ``stepSize`` as libcosim's fixed-step algorithm takes it: a whole number of base steps,
+    max(1, floor(stepSize / BaseStepSize)); ([FmuSpec], notes naming each step that was rounded)."""
+    from components.stepping import whole_steps
+
+    out, notes = [], []
+    for spec in specs:
+        step = spec.step_size
+        if step is not None and whole_steps(step, base) is None:
+            factor = max(1, math.floor(step / base))
+            rounded = factor * base
+            notes.append(f"{file}: simulator {spec.name!r}: stepSize {step!r} s is not a whole multiple of "
+                         f"BaseStepSize {base!r} s; it steps every {factor} base step(s), {rounded!r} s, as libcosim does")
+            spec = replace(spec, step_size=rounded)
+        out.append(spec)
+    return out, tuple(notes)
 
 
 def _seconds(top: dict, name: str, default, where, positive: bool = False):

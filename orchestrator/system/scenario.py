@@ -86,6 +86,7 @@ class Scenario:
     """{(from, to): (factor, offset)} of the connections that carry a linear transformation: to = factor * from
     + offset, in the units the master sees (SI through port maps)."""
     outputs: dict = field(default_factory=dict)     #: ``[outputs]``: ``format`` of the results file (csv, parquet)
+    notes: tuple = ()                #: one-line notes on how the file was read, said before the run (str)
 
     @property
     def built_in(self) -> tuple:

@@ -128,6 +128,8 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     if plotter is not None and scenario.metrics:     # it makes the figures while the run goes
         plotter.prepare(scenario.metrics, out_dir, waypoints, title)
     pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
+    for note in scenario.notes:
+        tell(note)
     try:
         results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer, report=tell)
     except CosimError as exc:

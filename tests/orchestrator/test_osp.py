@@ -164,3 +164,25 @@ def test_a_structure_under_any_file_name_runs_as_under_its_own(fmu_paths, tmp_pa
         assert main(["run", str(path), "--out", str(tmp_path / "refused")]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and str(path) in err and said in err, err
+
+
+def test_a_step_size_off_the_base_step_is_rounded_down_as_libcosim_does_and_said(fmu_paths, tmp_path, capfd):
+    """libcosim steps a simulator every max(1, floor(stepSize / BaseStepSize)) base steps: 2.5 base steps is
+    2, 0.4 is 1. The run equals the structure written with those steps, and a note names each."""
+    runs = {}
+    for name, planner, controller in (("off", 2.5 * H, None), ("whole", 2 * H, None), ("below", H, 0.4 * H),
+                                      ("one", H, H)):
+        folder = _structure(tmp_path / name, fmu_paths)
+        xml = folder / "OspSystemStructure.xml"
+        text = xml.read_text().replace(f'source="DeltaPlanner.fmu" stepSize="{H}"',
+                                       f'source="DeltaPlanner.fmu" stepSize="{planner!r}"')
+        if controller is not None:
+            text = text.replace('source="DeltaController.fmu">', f'source="DeltaController.fmu" stepSize="{controller!r}">')
+        xml.write_text(text)
+        assert main(["run", str(folder), "--stop-time", "0.05", "--out", str(tmp_path / f"o_{name}")]) == 0
+        runs[name] = (tmp_path / f"o_{name}" / "results.csv").read_bytes(), capfd.readouterr().err
+    assert runs["off"][0] == runs["whole"][0] and runs["below"][0] == runs["one"][0]
+    assert f"simulator 'planner': stepSize {2.5 * H!r} s is not a whole multiple of BaseStepSize {H!r} s; it " \
+           f"steps every 2 base step(s), {2 * H!r} s" in runs["off"][1]
+    assert "simulator 'controller'" in runs["below"][1] and "every 1 base step(s)" in runs["below"][1]
+    assert "is not a whole multiple" not in runs["whole"][1] + runs["one"][1]
