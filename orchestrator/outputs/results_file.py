@@ -9,13 +9,13 @@ anything else a String (Binary is written as hex, and read back as that text).
 """
 from __future__ import annotations
 
-import csv
 import re
 from pathlib import Path
 
 import numpy as np
 
 from ..common.errors import ScenarioError
+from ..system.table_files import read_parquet, read_rows
 
 _INTEGER = re.compile(r"^[+-]?\d+$")
 
@@ -44,22 +44,14 @@ def read_table(path) -> tuple:
 
 
 def _parquet(path: Path) -> tuple:
-    try:
-        import pyarrow.parquet as pq
-    except ImportError:
-        raise ScenarioError(f"{path}: reading Parquet needs pyarrow, which is not installed: pip install "
-                            f"'delta-cosim[parquet]'") from None
-    try:
-        table = pq.read_table(path)
-    except Exception as exc:      # pyarrow's ArrowInvalid and kin: not a Parquet file, or cut short
-        raise ScenarioError(f"{path}: not a readable Parquet file: {' '.join(str(exc).split())}") from None
+    import pyarrow as pa
+
+    table = read_parquet(path, str(path))
     names = table.column_names
     if not names or names[0] != "time":
         raise ScenarioError(f"{path}: the first column must be 'time', got {names[:1]}")
     time = table.column(0).to_numpy().astype(float)
     columns = [table.column(i) for i in range(1, len(names))]
-    import pyarrow as pa
-
     if all(pa.types.is_floating(c.type) for c in columns):
         data = np.column_stack([c.to_numpy() for c in columns]) if columns else np.zeros((len(time), 0))
         return names[1:], time, data.astype(float, copy=False)
@@ -68,15 +60,12 @@ def _parquet(path: Path) -> tuple:
 
 
 def _csv(path: Path) -> tuple:
-    with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        try:
-            header = next(reader)
-        except StopIteration:
-            raise ScenarioError(f"{path}: empty, not a results file") from None
-        if not header or header[0] != "time":
-            raise ScenarioError(f"{path}: the first column must be 'time', got {header[:1]}")
-        rows = [row for row in reader if row]
+    table = read_rows(path, str(path))
+    if not table:
+        raise ScenarioError(f"{path}: empty, not a results file")
+    header, rows = table[0], table[1:]
+    if header[0] != "time":
+        raise ScenarioError(f"{path}: the first column must be 'time', got {header[:1]}")
     names = header[1:]
     try:
         block = np.array(rows, dtype=float).reshape(len(rows), len(header))

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import pickle
-import struct
 import tempfile
 from pathlib import Path
 
@@ -144,6 +143,3 @@ class ResultsWriter:
                 self._failed = True
                 raise self._failure()
 
-
-CsvWriter = ResultsWriter
-"""The name it had when it wrote CSV only."""

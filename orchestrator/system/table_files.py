@@ -38,17 +38,23 @@ def _cell(value) -> str:
     return "" if value is None else str(value)
 
 
-def _parquet_rows(path: Path, where: str) -> list:
+def read_parquet(path, where: str):
+    """The Parquet file at ``path`` as a pyarrow Table; ScenarioError naming ``where`` when pyarrow is missing
+    (naming the extra), the file is not there, or it is not a readable Parquet file."""
     try:
         import pyarrow.parquet as pq
     except ImportError:
         raise ScenarioError(f"{where}: reading Parquet needs pyarrow, which is not installed: pip install "
                             f"'delta-cosim[parquet]'") from None
-    if not path.is_file():
+    if not Path(path).is_file():
         raise ScenarioError(f"{where}: no such file")
     try:
-        table = pq.read_table(path)
+        return pq.read_table(path)
     except Exception as exc:      # pyarrow's ArrowInvalid and kin: not a Parquet file, or cut short
         raise ScenarioError(f"{where}: not a readable Parquet file ({' '.join(str(exc).split())})") from None
+
+
+def _parquet_rows(path: Path, where: str) -> list:
+    table = read_parquet(path, where)
     columns = [[_cell(v) for v in table.column(i).to_pylist()] for i in range(table.num_columns)]
     return [list(table.column_names)] + [list(row) for row in zip(*columns)]

@@ -213,7 +213,7 @@ def summary(metrics: dict, out_dir: Path, results_name: str = "results.csv") -> 
     lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms"
              f"{rates} in {metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
     if "peak_tracking_error_rad" not in metrics:      # a run without [metrics]: it only recorded
-        lines.append(f"written to {out_dir}/ ({metrics.get('results_file', 'results.csv')}, metrics.json, outputs.png)")
+        lines.append(f"written to {out_dir}/ ({results_name}, metrics.json, outputs.png)")
         return "\n".join(lines)
     if "plan_duration_s" in metrics:
         scale = metrics.get("plan_time_scale", 1.0)
@@ -229,5 +229,5 @@ def summary(metrics: dict, out_dir: Path, results_name: str = "results.csv") -> 
         lines.append(f"peak ref jerk [rad/s^3]    {f(metrics['peak_ref_jerk_rad_per_s3'], 1, 1)}")
     if "peak_path_deviation_m" in metrics:
         lines.append(f"peak path deviation from the straight segments: {metrics['peak_path_deviation_m'] * 1e3:.3f} mm")
-    lines.append(f"written to {out_dir}/ ({metrics.get('results_file', 'results.csv')}, metrics.json, *.png)")
+    lines.append(f"written to {out_dir}/ ({results_name}, metrics.json, *.png)")
     return "\n".join(lines)

@@ -11,7 +11,7 @@ import pytest
 import orchestrator
 from orchestrator.cli import main
 from orchestrator.common.errors import ScenarioError
-from orchestrator.outputs.results_writer import CsvWriter
+from orchestrator.outputs.results_writer import ResultsWriter
 
 STOP = 0.2                     # s: 401 rows at 0.5 ms
 VARYING = ("wall_time_s", "real_time_factor")
@@ -30,10 +30,10 @@ def cli_run(fmu_paths, tmp_path_factory):
 @pytest.fixture(scope="module")
 def api_run(cli_run, tmp_path_factory):
     """The same run through orchestrator.run, with a callable observer and one of the project's observers
-    (a CsvWriter): (Results, the rows the callable received, the CsvWriter's file)."""
+    (a ResultsWriter): (Results, the rows the callable received, the ResultsWriter's file)."""
     _, fmu_dir = cli_run
     seen, csv_path = [], tmp_path_factory.mktemp("api") / "results.csv"
-    results = orchestrator.run(stop_time=STOP, fmu_dir=fmu_dir, observers=[seen.extend, CsvWriter(csv_path)])
+    results = orchestrator.run(stop_time=STOP, fmu_dir=fmu_dir, observers=[seen.extend, ResultsWriter(csv_path)])
     return results, seen, csv_path
 
 

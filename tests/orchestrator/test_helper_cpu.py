@@ -7,7 +7,7 @@ import pytest
 
 from orchestrator.common.process import other_cpu
 from orchestrator.outputs import plot_process
-from orchestrator.outputs.results_writer import CsvWriter
+from orchestrator.outputs.results_writer import ResultsWriter
 
 
 def test_the_other_cpu_is_the_next_allowed_one_and_there_is_none_on_one_cpu():
@@ -55,7 +55,7 @@ def test_the_csv_writer_runs_on_one_cpu_of_ours_and_all_of_it_is_written(tmp_pat
     mine, two = _two_cpus()
     try:
         os.sched_setaffinity(0, two)
-        writer = CsvWriter(tmp_path / "r.csv")
+        writer = ResultsWriter(tmp_path / "r.csv")
         writer.start(["a", "b"], 3, {})
         where = os.sched_getaffinity(writer.pid)
         writer.chunk(np.arange(4), np.arange(4) * 0.5, np.arange(8.0).reshape(4, 2))
@@ -70,7 +70,7 @@ def test_a_csv_writer_of_a_run_on_one_cpu_stays_on_it(tmp_path):
     mine = os.sched_getaffinity(0)
     try:
         os.sched_setaffinity(0, {min(mine)})
-        writer = CsvWriter(tmp_path / "r.csv")
+        writer = ResultsWriter(tmp_path / "r.csv")
         writer.start(["a"], 1, {})
         where = os.sched_getaffinity(writer.pid)
         writer.finish(True)

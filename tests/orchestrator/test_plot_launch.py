@@ -23,15 +23,16 @@ def _processes_with(marker: str) -> list:
 
 
 def test_a_refused_run_leaves_no_drawing_process(tmp_path):
-    marker = f"delta-cosim-test-{os.getpid()}-{time.monotonic_ns()}"
-    env = {**os.environ, "DELTA_COSIM_TEST_MARKER": marker}
-    done = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(tmp_path / "missing.toml"),
-                           "--out", str(tmp_path / "o")], env=env, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2 and "missing.toml" in done.stderr
-    deadline = time.monotonic() + 5
-    while _processes_with(marker) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert _processes_with(marker) == []
+    """Refused by its arguments (before `run` itself, which would take the process over and stop it) and by
+    its scenario: the process started early is stopped and waited for before the command leaves."""
+    for refused, said in ((["--stop-time", "soon"], "invalid float value"), ([str(tmp_path / "missing.toml")],
+                                                                            "missing.toml")):
+        marker = f"delta-cosim-test-{os.getpid()}-{time.monotonic_ns()}"
+        env = {**os.environ, "DELTA_COSIM_TEST_MARKER": marker}
+        done = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", *refused, "--out",
+                               str(tmp_path / "o")], env=env, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 2 and said in done.stderr
+        assert _processes_with(marker) == []
 
 
 def test_the_drawing_process_is_started_before_the_command_imports_numpy(tmp_path):

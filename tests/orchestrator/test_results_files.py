@@ -163,6 +163,7 @@ def test_the_outputs_table_chooses_the_format_and_a_bad_one_is_refused_naming_it
     path.write_text(path.read_text() + '[outputs]\nformat = "parquet"\n')
     assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 0
     assert (tmp_path / "o" / "results.parquet").is_file() and not (tmp_path / "o" / "results.csv").exists()
+    assert f"written to {tmp_path / 'o'}/ (results.parquet, metrics.json" in capsys.readouterr().out
     assert main(["run", str(path), "--format", "csv", "--out", str(tmp_path / "o")]) == 0    # the flag wins
     assert (tmp_path / "o" / "results.csv").is_file() and not (tmp_path / "o" / "results.parquet").exists()
     capsys.readouterr()
