@@ -204,3 +204,11 @@ def check_conditioning(params: RobotParameters, theta, limit: float = 1e3, p=Non
             f"pose theta={np.round(np.ravel(theta), 6).tolist()} rad is near-singular: "
             f"cond(Jx)={kappa:.3g} > {limit:.3g}"
         )
+
+
+def skeleton(params: RobotParameters, theta, p) -> tuple:
+    """The robot's joints for drawing it, base frame (m): (shoulders A_i = R u_i, elbows B_i (:func:`elbows`),
+    platform joints C_i = p + r u_i), each of shape (3, 3), rows arms, for joint angles ``theta`` (rad) and the
+    platform centre ``p`` (m). Upper arm i runs A_i-B_i (length la), its link B_i-C_i (length lb)."""
+    p = np.asarray(p, dtype=float).reshape(3)
+    return params.R * U, elbows(params, theta), p + params.r * U

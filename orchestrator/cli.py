@@ -12,6 +12,8 @@ from .common.errors import CosimError, FmuFileError, ResultsWriteError, Scenario
 from .common.process import leave, write_file
 from .system.scenario import DEFAULT_SCENARIO
 from .tools import analyze, compare, prepare, run_folder, ssp_command
+from .tools.refusal import refusal
+from .tools.serve import command as serve_command
 from .tools.sweep import command as sweep_command
 from .tools.identify import command as identify_command
 from .tools.tune import command as tune_command
@@ -22,9 +24,10 @@ from .tools.tune import command as tune_command
 WRITE_FAILURES = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 """A write that failed for want of room (a full disk, a file-size limit, a quota): not a bug, exit status 1."""
 
-TOOLS = (prepare, run_folder, compare, analyze, ssp_command, sweep_command, tune_command, identify_command)
+TOOLS = (prepare, run_folder, compare, analyze, ssp_command, sweep_command, tune_command, identify_command,
+         serve_command)
 """The modules whose ``add_parser`` adds a command (build, run, compare, analyze, export-ssp, sweep, tune,
-identify), in the order ``--help`` lists them; each sets the ``func`` that runs its command."""
+identify, serve), in the order ``--help`` lists them; each sets the ``func`` that runs its command."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -52,36 +55,6 @@ def _source(args) -> str:
     if "scenario" in vars(args):
         return str(Path(args.scenario)) if args.scenario else str(DEFAULT_SCENARIO)
     return ""
-
-
-_FILE_SUFFIXES = (".toml", ".fmu", ".ssp", ".xml", ".csv", ".png", ".json")
-
-
-def _leads_with_a_file(text: str) -> bool:
-    """Whether a message starts by naming a file ("<path>: ...") or an argument ("--plant ...")."""
-    head = text.split(": ", 1)[0]
-    return text.startswith("--") or Path(head).suffix.lower() in _FILE_SUFFIXES or head.endswith(" not found")
-
-
-def _with_flag(text: str, exc: Exception) -> str:
-    """A library message about a keyword argument (:attr:`ScenarioError.argument`, e.g. ``stop_time``) in the
-    command line's terms: its first mention becomes the flag (``--stop-time``), or the flag is appended."""
-    argument = getattr(exc, "argument", None)
-    if not argument:
-        return text
-    flag = "--" + argument.replace("_", "-")
-    found = re.search(rf"(?<![\w./-]){re.escape(argument)}(?![\w./-])", text)   # a word, not part of a path
-    return text[:found.start()] + flag + text[found.end():] if found else f"{text} with {flag}"
-
-
-def refusal(exc: Exception, source: str = "") -> str:
-    """The line (and an FMU's log under it) that refuses bad input: the message, led by the file the command
-    reads when the message names no file or argument of its own."""
-    text = " ".join(str(exc).split()) if isinstance(exc, OSError) else _with_flag(str(exc), exc)
-    if isinstance(exc, OSError) and exc.filename is not None:
-        text = f"{exc.filename}: {exc.strerror or text}"
-    names_one = isinstance(exc, (FmuFileError, OSError)) or _leads_with_a_file(text) or source in text
-    return text if names_one or not source else f"{source}: {text}"
 
 
 def _crash_folder(args):

@@ -14,6 +14,10 @@ doStep(t_k, h) commits the sample at t_k (integrator, last error, the torque hel
 The held torque and the "inputs set" flag are part of the FMU state. A doStep whose
 size differs from the ``sample_time`` parameter is refused: the discrete gains are
 only valid at h.
+
+The gains Kp, Ki, Kd are tunable parameters: a master may set them between steps (FMI 2.0
+section 2.2.7), and the next sample uses them; the integrator keeps its error integral, so a new Ki
+scales what was integrated. They are part of the FMU state.
 """
 import math
 
@@ -38,9 +42,10 @@ class DeltaController(BlockReals, Fmi2Slave):
         tidy_sys_path()
         defaults = PIDGains()
         self.Kp, self.Ki, self.Kd = list(defaults.Kp), list(defaults.Ki), list(defaults.Kd)
-        register_vector(self, "Kp", Fmi2Causality.parameter, "proportional gain of joint", "N*m/rad")
-        register_vector(self, "Ki", Fmi2Causality.parameter, "integral gain of joint", "N*m/(rad*s)")
-        register_vector(self, "Kd", Fmi2Causality.parameter, "derivative gain of joint", "N*m*s/rad")
+        for name, what, unit in (("Kp", "proportional gain of joint", "N*m/rad"),
+                                 ("Ki", "integral gain of joint", "N*m/(rad*s)"),
+                                 ("Kd", "derivative gain of joint", "N*m*s/rad")):   # tunable: _retune
+            register_vector(self, name, Fmi2Causality.parameter, what, unit, on_set=self._retune, tunable=True)
         self.sample_time = defaults.sample_time
         self.derivative_filter = defaults.derivative_filter
         self.torque_limit = 1e30      # FMI has no inf: 1e30 and above mean no limit
@@ -90,6 +95,20 @@ class DeltaController(BlockReals, Fmi2Slave):
                                                     f[0], f[1], f[2])
             return list(sample[0])
         return super().get_real(vrs)
+
+    def _retune(self):
+        """A gain set once initialised (a tunable parameter, set by the master between steps): the next sample
+        uses it. An invalid one is refused, naming it, and the gains stay as they were."""
+        if self._gains is None:          # before exitInitializationMode, which reads them all
+            return
+        try:
+            gains = self._parameters()
+        except Exception as exc:
+            old = self._gains
+            self.Kp[:], self.Ki[:], self.Kd[:] = old.Kp, old.Ki, old.Kd
+            fail(self, "refused a gain set while running", exc, self._time)
+        self._gains, self._sampler = gains, pid_sampler(gains)
+        self._next = None
 
     def _invalidate(self):
         self._next = None       # tau is recomputed from the new inputs when next read
@@ -158,7 +177,8 @@ class DeltaController(BlockReals, Fmi2Slave):
         s = self._state
         return {"time": self._time, "integral": list(s.integral), "previous_error": list(s.previous_error),
                 "derivative": list(s.derivative), "started": s.started, "held": list(self.tau),
-                "fresh": self._fresh, "inputs": [list(self.theta_ref), list(self.theta), list(self.tau_ff)]}
+                "fresh": self._fresh, "inputs": [list(self.theta_ref), list(self.theta), list(self.tau_ff)],
+                "gains": [list(self.Kp), list(self.Ki), list(self.Kd)]}   # tunable: a restored state has its gains
 
     def _set_fmu_state(self, state):
         self._time = state["time"]
@@ -167,4 +187,8 @@ class DeltaController(BlockReals, Fmi2Slave):
         for vec, values in zip((self.theta_ref, self.theta, self.tau_ff), state["inputs"]):
             vec[:] = map(float, values)
         self.tau[:] = state["held"]
+        if "gains" in state:
+            for vec, values in zip((self.Kp, self.Ki, self.Kd), state["gains"]):
+                vec[:] = map(float, values)
+            self._retune()
         self._next, self._fresh = None, bool(state["fresh"])

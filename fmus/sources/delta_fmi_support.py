@@ -121,12 +121,14 @@ class BlockReals:
         writer(values)
 
 
-def register_vector(slave, name: str, causality, what: str, unit: str, on_set=None, read=None) -> list:
+def register_vector(slave, name: str, causality, what: str, unit: str, on_set=None, read=None,
+                    tunable: bool = False) -> list:
     """Register ``name[1..3]`` backed by the list attribute ``slave.<name>`` (FMI structured names).
 
     ``on_set()`` is called after an input or parameter element is set; ``read()``,
     if given, returns the list to read outputs from (computed on demand). The elements
-    form one block for :class:`BlockReals`.
+    form one block for :class:`BlockReals`. A parameter is ``fixed``, or ``tunable`` (FMI 2.0 section 2.2.7: a
+    master may set it between steps, in slaveInitialized state) when ``tunable``.
     """
     values = getattr(slave, name)
     source = read or (lambda: values)
@@ -142,7 +144,7 @@ def register_vector(slave, name: str, causality, what: str, unit: str, on_set=No
                     on_set()
             kwargs["setter"] = setter
         if causality == Fmi2Causality.parameter:
-            kwargs["variability"] = Fmi2Variability.fixed
+            kwargs["variability"] = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
         elif causality == Fmi2Causality.output:
             kwargs["initial"] = Fmi2Initial.calculated
         var = Real(f"{name}[{i + 1}]", **kwargs)

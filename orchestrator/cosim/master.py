@@ -64,7 +64,7 @@ __all__ = ["run", "fmu_steps", "ContractError", "CosimError", "InitialisationErr
 
 
 def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, instrument=None, pacer=None,
-        report=None) -> Results:
+        report=None, steer=None) -> Results:
     """Run the scenario. ``fmu_paths`` maps built-in FMU names to files.
 
     ``observers`` receive the rows (:mod:`orchestrator.cosim.recording`); by default they are
@@ -72,6 +72,12 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     wraps each loaded FMU (e.g. :class:`orchestrator.cosim.timing.TimedFmu`). ``pacer(k)``, if given, is
     called at the top of each communication point (e.g. :class:`orchestrator.cosim.realtime.Pacer`).
     ``report(line)``, if given, is told of each algebraic loop found, before the first step.
+    ``steer(k, t)``, if given, is called at the top of each communication point after the pacer, and may
+    block there (a pause) or stop the run (a KeyboardInterrupt whose text says how, its ``stopped_as`` the
+    CosimError's ``signal_name``); it returns None or changes ``[(instance, variable, value)]`` of tunable parameters
+    or inputs, which are set before the point's exchange (:meth:`~orchestrator.fmi.base.FmuBase.set_tunable`),
+    each then told to ``steer.applied(t, "instance.variable", old, new)``, or, refused (no such variable, not
+    tunable), to ``steer.refused(t, "instance.variable", reason)``.
 
     Raises ScenarioError before any FMU is instantiated for wiring problems,
     InitialisationError when an FMU refuses its parameters or fails to initialise
@@ -82,11 +88,12 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     """
     fmus, holder = {}, InterruptHolder()
     try:
-        results = _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report)
+        results = _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report, steer)
     except CosimError as exc:
         exc.teardown = {name: fmu.closed_as for name, fmu in fmus.items()}
         exc.interrupted = exc.interrupted or holder.received
-        exc.signal_name = holder.signal_name if exc.interrupted else None
+        exc.signal_name = holder.signal_name if holder.received else getattr(exc, "stopped_as", None) \
+            if exc.interrupted else None
         raise
     if holder.received:   # Ctrl-C while the finished run was wound up: every row is kept all the same
         raise holder.interrupt()
@@ -108,7 +115,22 @@ def _kept(recorder) -> str:
     return f"rows up to t = {recorder.last_time!r} s are kept"
 
 
-def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report) -> Results:
+def _apply(changes, fmus, t, steer) -> None:
+    """Set the changes ``steer`` asked for at time t (s), between two steps (:func:`run` says how)."""
+    for instance, variable, value in changes:
+        name = f"{instance}.{variable}"
+        try:
+            fmu = fmus[instance]
+            old = fmu.set_tunable(variable, value)
+        except (KeyError, ValueError, TypeError) as exc:
+            reason = f"no FMU instance '{instance}'" if isinstance(exc, KeyError) and instance not in fmus else \
+                str(exc).strip("'\"")
+            steer.refused(t, name, reason)
+            continue
+        steer.applied(t, name, old, value)
+
+
+def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report, steer) -> Results:
     h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
     memory = MemoryObserver() if observers is None else None
     recorder = Recorder([memory] if memory is not None else observers, guard=holder.deferred)
@@ -183,6 +205,10 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
                     t = t0 + k * h
                     if pacer is not None:
                         pacer(k)
+                    if steer is not None:
+                        changes = steer(k, t)
+                        if changes:
+                            _apply(changes, fmus, t, steer)
                     for op in calls:
                         op(row, t, k)
                     add(k, t, row)
@@ -207,13 +233,16 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
                 raise CosimError(message, results(False, message), interrupted=True) from None
             message = f"{exc}\n{_kept(recorder)}"
             raise CosimError(message, results(False, message)) from None
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as stop:
             # hold and flush at once (finally does both again; both are idempotent): the rows are kept
-            # before anything else is done
+            # before anything else is done. A stop that is no signal (the steering hook's) says what it was.
             holder.hold()
             recorder.finish(False)
-            message = f"run {_stopped(holder)} at t = {t:.6g} s; {_kept(recorder)}"
-            raise CosimError(message, results(False, message), interrupted=True) from None
+            how = _stopped(holder) if holder.received or not str(stop) else str(stop)
+            message = f"run {how} at t = {t:.6g} s; {_kept(recorder)}"
+            failure = CosimError(message, results(False, message), interrupted=True)
+            failure.stopped_as = getattr(stop, "stopped_as", None)
+            raise failure from None
         finally:
             holder.hold()               # from here to the last FMU closed, Ctrl-C is noted, not raised
             recorder.finish(complete)   # once: flushes what is held, also on an unexpected error

@@ -211,6 +211,19 @@ class FmuBase:
             return
         self.writer([name])([coerce(var.type, value, where)])
 
+    def set_tunable(self, name: str, value):
+        """Set ``name``, a tunable parameter or an input, between steps; returns its old value. What FMI allows
+        after initialisation: FMI 2.0 and 3.0 co-simulation set it at a communication point, Model Exchange in
+        event mode (:class:`~orchestrator.fmi.integration.Integrated` does that). Any other variable: ValueError
+        naming it and its causality and variability."""
+        var = self.variable(name)
+        if not (var.causality == "input" or (var.causality == "parameter" and var.variability == "tunable")):
+            raise ValueError(f"FMU '{self.name}': {name} is a {var.variability} {var.causality}; only tunable "
+                             f"parameters and inputs can be changed while it runs")
+        old = self.get(name)
+        self.set(name, value)
+        return old
+
     def get(self, name: str):
         """The value of a variable or element (a whole array as a flat list)."""
         var, flat = self.element(name)

@@ -94,25 +94,30 @@ def tell(line: str) -> None:
 
 
 def run_into_folder(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None,
-             plotter=None, fmt=None):
+             plotter=None, fmt=None, watchers=(), steer=None, progress=None):
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
 
     ``fmt``: the results file's format (:func:`results_path`; None: the scenario's). An interrupted run
     (Ctrl-C, SIGTERM) keeps its rows and writes metrics.json for them, ``stopped_by`` the signal's name.
-    ``realtime``: a real-time factor to pace the run at (None: as fast as it goes). ``plotter``: the
+    ``realtime``: a real-time factor to pace the run at, or the :class:`~orchestrator.cosim.realtime.Pacer` to pace
+    it with (None: as fast as it goes). ``plotter``: the
     :class:`~orchestrator.outputs.plot_process.PlotProcess` that draws the plots (started here when not given; the
-    sooner it starts, the more of its matplotlib import the run hides)."""
+    sooner it starts, the more of its matplotlib import the run hides). ``watchers``: more observers of the rows
+    (``serve``'s live view); ``steer``: the master's steering hook (:func:`orchestrator.cosim.master.run`);
+    ``progress``: what is told of each step (default: the progress bar, labelled ``label``)."""
     from ..outputs.plot_process import PlotProcess
 
     plotter = plotter or (PlotProcess() if plots and scenario.metrics else None)
     try:
-        return _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots, fmt)
+        return _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots, fmt,
+                               (list(watchers), steer, progress))
     finally:
         if plotter is not None:
             plotter.close()
 
 
-def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots=True, fmt=None):
+def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, realtime, plots=True, fmt=None,
+                    live=((), None, None)):
     from ..cosim.master import run
     from ..cosim.realtime import Pacer
 
@@ -127,11 +132,13 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     title = f"({mode})" if mode else ""            # the figures' (the progress bar keeps ``label``)
     if plotter is not None and scenario.metrics:     # it makes the figures while the run goes
         plotter.prepare(scenario.metrics, out_dir, waypoints, title)
-    pacer = None if realtime is None else Pacer(scenario.step_size, realtime)
+    pacer = realtime if isinstance(realtime, Pacer) or realtime is None else Pacer(scenario.step_size, realtime)
     for note in scenario.notes:
         tell(note)
     try:
-        results = run(scenario, paths, Progress(label), observers=observers, pacer=pacer, report=tell)
+        watchers, steer, progress = live
+        results = run(scenario, paths, progress or Progress(label), observers=observers + list(watchers),
+                      pacer=pacer, report=tell, steer=steer)
     except CosimError as exc:
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
         write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")

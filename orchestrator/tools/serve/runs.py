@@ -1,0 +1,173 @@
+"""The runs of a ``serve`` session, on the server's side: one at a time, each in its own process.
+
+:class:`Runs` starts a run's process (:func:`.worker.work`, spawned), sends it the page's commands and, polled
+by the server, takes what it says: the rows into a :class:`~.traces.Trace`, its gains, events, pauses and
+outcome into the :class:`Run`. A process that dies without a word is a failed run that says so. Knows no Bokeh:
+the page reads the runs.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .traces import Trace
+
+FINAL = ("done", "stopped", "failed")
+
+
+@dataclass
+class Run:
+    """One run: its number, label, folder, what it was asked to run, and all it has said so far."""
+    number: int
+    label: str
+    folder: Path
+    request: dict
+    state: str = "starting"          #: starting, running, paused, done, stopped or failed
+    time: float = None               #: the last row's time, s
+    start: float = 0.0               #: the scenario's start and stop times, s
+    stop: float = None
+    spec: dict = field(default_factory=dict)     #: the scenario's [metrics] (which signals are the robot's)
+    trace: Trace = None
+    gains_instance: str = None
+    gains: dict = field(default_factory=dict)    #: {"Kp[1]": value, ...}, the latest
+    events: list = field(default_factory=list)   #: (t s, variable, old, new), as events.csv holds them
+    notices: list = field(default_factory=list)  #: lines about refused changes
+    error: str = ""                  #: a failed run's one line; a stopped run's message
+    metrics: dict = None
+    summary: str = ""
+    files: list = field(default_factory=list)
+
+    @property
+    def active(self) -> bool:
+        return self.state not in FINAL
+
+
+def slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.") or "run"
+
+
+class Runs:
+    """The session's runs (see the module docstring); ``root``: the served folder, runs go to root/out/serve/."""
+
+    def __init__(self, root: Path, fmu_dir: str):
+        self.root, self.fmu_dir = Path(root).resolve(), fmu_dir
+        self.out = self.root / "out" / "serve"
+        self.runs: list = []
+        self._conn = self._process = None
+        self._context = multiprocessing.get_context("spawn")
+
+    @property
+    def current(self):
+        return self.runs[-1] if self.runs else None
+
+    def _next_number(self) -> int:
+        taken = [int(m.group(1)) for p in (self.out.iterdir() if self.out.is_dir() else ())
+                 if (m := re.match(r"(\d+)-", p.name))]
+        return max(taken + [r.number for r in self.runs] + [0]) + 1
+
+    def start(self, request: dict) -> Run:
+        """Start a run of ``request`` (``scenario``, ``plant``, ``mode``, ``stop_time``, ``realtime``; paths
+        already checked to be under the folder); RuntimeError while another one runs."""
+        from .worker import work
+
+        if self.current is not None and self.current.active:
+            raise RuntimeError(f"run {self.current.number} is still going: stop it first")
+        number = self._next_number()
+        label = slug(Path(request.get("scenario") or "star").stem)
+        folder = self.out / f"{number}-{label}"
+        request = dict(request, folder=str(folder), fmu_dir=str(self.fmu_dir))
+        run = Run(number, label, folder, request)
+        ours, theirs = self._context.Pipe()
+        process = self._context.Process(target=work, args=(request, theirs), name=f"delta-cosim serve run {number}",
+                                        daemon=True)
+        process.start()
+        theirs.close()
+        self._conn, self._process = ours, process
+        self.runs.append(run)
+        return run
+
+    def command(self, *message) -> bool:
+        """Send ``message`` ("pause", "resume", "stop", or "set", instance, variable, value) to the current run;
+        False when no run is going."""
+        run = self.current
+        if run is None or not run.active or self._conn is None:
+            return False
+        try:
+            self._conn.send(message)
+        except (BrokenPipeError, OSError):
+            return False
+        return True
+
+    def poll(self) -> None:
+        """Take everything the current run's process has said; note its death if it died without a word."""
+        run, conn = self.current, self._conn
+        if run is None or conn is None:
+            return
+        try:
+            while conn.poll():
+                self._take(run, conn.recv())
+        except (EOFError, OSError):
+            pass
+        if run.active and not self._process.is_alive() and not conn.poll():
+            code = self._process.exitcode
+            run.state = "failed"
+            run.error = f"the run's process ended (exit code {code}) before the run did"
+        if not run.active:
+            self._close()
+
+    def _take(self, run: Run, message) -> None:
+        kind = message[0]
+        if kind == "scenario":
+            run.spec, _, run.start, run.stop = message[1:]
+        elif kind == "gains":
+            run.gains_instance, run.gains = message[1], dict(message[2])
+        elif kind == "start":
+            run.trace, run.state = Trace(message[1]), "running"
+        elif kind == "rows":
+            run.trace.add(message[1], message[2])
+            run.time = float(message[1][-1])
+        elif kind == "paused":
+            run.state = "paused"
+        elif kind == "resumed":
+            run.state = "running"
+        elif kind == "event":
+            t, name, old, new = message[1:]
+            run.events.append((t, name, old, new))
+            run.gains[name.split(".", 1)[1]] = new
+        elif kind == "refused":
+            run.notices.append(f"t = {message[1]:.6g} s: {message[2]} not changed: {message[3]}")
+        elif kind == "done":
+            run.state, run.metrics, run.summary, run.files = "done", message[1], message[2], message[3]
+        elif kind in ("stopped", "failed"):
+            run.state, run.error, run.files = kind, message[1], message[2]
+            metrics = run.folder / "metrics.json"
+            if metrics.is_file():
+                import json
+
+                run.metrics = json.loads(metrics.read_text())
+
+    def _close(self) -> None:
+        if self._process is not None:
+            self._process.join(timeout=5)
+        if self._conn is not None:
+            self._conn.close()
+        self._conn = self._process = None
+
+    def shutdown(self, wait: float = 20.0) -> None:
+        """Stop the current run (Stop, then SIGTERM, then SIGKILL) and wait for its process: none is left."""
+        process = self._process
+        if process is None:
+            return
+        if process.is_alive():
+            self.command("stop")
+            process.join(timeout=wait)
+        if process.is_alive():
+            process.terminate()
+            process.join(timeout=5)
+        if process.is_alive():
+            process.kill()
+            process.join()
+        self.poll()
+        self._close()
