@@ -98,7 +98,8 @@ class DeltaController(BlockReals, Fmi2Slave):
 
     def _retune(self):
         """A gain set once initialised (a tunable parameter, set by the master between steps): the next sample
-        uses it. An invalid one is refused, naming it, and the gains stay as they were."""
+        uses it. An invalid one (negative, not finite) fails the call, naming it (pythonfmu reports it as
+        fmi2Fatal), with the gains put back as they were."""
         if self._gains is None:          # before exitInitializationMode, which reads them all
             return
         try:

@@ -14,7 +14,7 @@ class ScenarioError(ValueError):
 
     ``argument``: the keyword argument of :func:`orchestrator.run` the message is about (``"stop_time"``), if
     any. Library messages speak of it by that name; the command line shows its flag instead
-    (:func:`orchestrator.tools.refusal.refusal`)."""
+    (:func:`orchestrator.cli.refusal`)."""
 
     def __init__(self, *args, argument: str | None = None):
         super().__init__(*args)

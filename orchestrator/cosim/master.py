@@ -74,8 +74,9 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     ``report(line)``, if given, is told of each algebraic loop found, before the first step.
     ``steer(k, t)``, if given, is called at the top of each communication point after the pacer, and may
     block there (a pause) or stop the run (a KeyboardInterrupt whose text says how, its ``stopped_as`` the
-    CosimError's ``signal_name``); it returns None or changes ``[(instance, variable, value)]`` of tunable parameters
-    or inputs, which are set before the point's exchange (:meth:`~orchestrator.fmi.base.FmuBase.set_tunable`),
+    CosimError's ``signal_name``); it returns None or changes ``[(instance, variable, value)]`` of tunable parameters,
+    which are set before the point's exchange, after which it is asked again at the same point until it returns
+    none (:meth:`~orchestrator.fmi.base.FmuBase.set_tunable`),
     each then told to ``steer.applied(t, "instance.variable", old, new)``, or, refused (no such variable, not
     tunable), to ``steer.refused(t, "instance.variable", reason)``.
 
@@ -207,8 +208,9 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
                         pacer(k)
                     if steer is not None:
                         changes = steer(k, t)
-                        if changes:
+                        while changes:          # asked again at the same point: it may hold there (a pause)
                             _apply(changes, fmus, t, steer)
+                            changes = steer(k, t)
                     for op in calls:
                         op(row, t, k)
                     add(k, t, row)

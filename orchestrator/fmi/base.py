@@ -212,14 +212,14 @@ class FmuBase:
         self.writer([name])([coerce(var.type, value, where)])
 
     def set_tunable(self, name: str, value):
-        """Set ``name``, a tunable parameter or an input, between steps; returns its old value. What FMI allows
-        after initialisation: FMI 2.0 and 3.0 co-simulation set it at a communication point, Model Exchange in
-        event mode (:class:`~orchestrator.fmi.integration.Integrated` does that). Any other variable: ValueError
-        naming it and its causality and variability."""
+        """Set ``name``, a tunable parameter, between steps; returns its old value. What FMI allows after
+        initialisation (FMI 2.0 section 2.2.7, FMI 3.0 2.4.7.4): co-simulation sets it at a communication point,
+        Model Exchange in event mode (:class:`~orchestrator.fmi.integration.Integrated` does that). Any other
+        variable: ValueError naming it, its variability and causality."""
         var = self.variable(name)
-        if not (var.causality == "input" or (var.causality == "parameter" and var.variability == "tunable")):
+        if not (var.causality == "parameter" and var.variability == "tunable"):
             raise ValueError(f"FMU '{self.name}': {name} is a {var.variability} {var.causality}; only tunable "
-                             f"parameters and inputs can be changed while it runs")
+                             f"parameters can be changed while it runs")
         old = self.get(name)
         self.set(name, value)
         return old

@@ -1,6 +1,7 @@
 """What the serve tests share: a ``delta-cosim serve`` process on a free port in a folder, and the processes
 under it."""
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -19,7 +20,8 @@ class Served:
                                          "0", "--fmu-dir", str(fmu_dir), *extra], cwd=root, text=True,
                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                         env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])})
-        self.url = self.process.stdout.readline().strip()
+        ready, _, _ = select.select([self.process.stdout], [], [], 120)
+        self.url = self.process.stdout.readline().strip() if ready else ""
         if not self.url.startswith("http://"):
             self.process.kill()
             raise AssertionError(f"serve printed {self.url!r}; stderr: {self.process.stderr.read()}")

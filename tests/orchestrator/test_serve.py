@@ -37,22 +37,27 @@ def test_every_request_without_the_token_gets_403_websockets_included(served):
     upgrade = {"Connection": "Upgrade", "Upgrade": "websocket", "Sec-WebSocket-Version": "13",
                "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==", "Origin": served.base}
     assert _get(served, "/ws", upgrade)[0].status == 403
-    assert _get(served, "/ws", {**upgrade, "Cookie": "delta_cosim_token=wrong"})[0].status == 403
+    assert _get(served, "/ws", {**upgrade, "Cookie": f"delta_cosim_token_{served.port}=wrong"})[0].status == 403
+    other_port = {"Cookie": f"delta_cosim_token_{served.port + 1}={served.token}"}     # another server's cookie
+    assert _get(served, "/", other_port)[0].status == 403
 
 
 def test_the_token_in_the_query_sets_the_cookie_and_the_cookie_alone_then_admits(served):
     answer, body = _get(served, f"/?token={served.token}")
     assert answer.status == 200 and b"bokeh" in body
     cookie = answer.getheader("Set-Cookie")
-    assert cookie.startswith(f"delta_cosim_token={served.token};") and "HttpOnly" in cookie
-    script = _get(served, "/static/js/bokeh.min.js", {"Cookie": f"delta_cosim_token={served.token}"})
+    assert cookie.startswith(f"delta_cosim_token_{served.port}={served.token};") and "HttpOnly" in cookie
+    page = _get(served, "/", {"Cookie": f"delta_cosim_token_{served.port}={served.token}"})[1]
+    assert served.token.encode() not in page     # not in the session token Bokeh writes into the page either
+    script = _get(served, "/static/js/bokeh.min.js", {"Cookie": f"delta_cosim_token_{served.port}={served.token}"})
     assert script[0].status == 200 and len(script[1]) > 100_000     # Bokeh's own script, from the package
-    notes = _get(served, "/files/notes.txt", {"Cookie": f"delta_cosim_token={served.token}"})
+    notes = _get(served, "/files/notes.txt", {"Cookie": f"delta_cosim_token_{served.port}={served.token}"})
     assert notes[0].status == 200 and notes[1] == b"under the folder\n"
+    assert notes[0].getheader("Content-Security-Policy") == "sandbox"
 
 
 def test_a_path_outside_the_folder_is_refused(served, tmp_path):
-    cookie = {"Cookie": f"delta_cosim_token={served.token}"}
+    cookie = {"Cookie": f"delta_cosim_token_{served.port}={served.token}"}
     for path in ("/files/..%2F..%2F..%2Fetc%2Fpasswd", "/files/%2Fetc%2Fpasswd", "/files/../../etc/passwd"):
         assert _get(served, path, cookie)[0].status in (403, 404), path
         assert b"root:" not in _get(served, path, cookie)[1]
@@ -72,10 +77,18 @@ def test_the_page_refuses_a_system_or_plant_it_did_not_offer(tmp_path, fmu_paths
         page.request()
     page.what.value = page.what.options[0][0]
     page.plant.value = "/etc/passwd"
-    with pytest.raises(OutsideFolder, match="/etc/passwd"):
+    with pytest.raises(ValueError, match="'/etc/passwd' is not one of the plants offered"):
         page.request()
     page.plant.value, page.stop.value = "", "-2"
     with pytest.raises(ValueError, match="'-2'"):
+        page.request()
+    page.stop.value = ""
+    page.what.options = page.what.options + [("/etc/passwd", "x")]     # as a browser could rewrite them
+    page.what.value = "/etc/passwd"
+    with pytest.raises(ValueError, match="not one of the systems offered"):
+        page.request()
+    page.what.value, page.pace.value = page.what.options[0][0], "1e-12"
+    with pytest.raises(ValueError, match="pace '1e-12' is not one of"):
         page.request()
 
 
@@ -112,7 +125,10 @@ def test_a_failing_runs_error_reaches_the_pages_state_with_the_rows_up_to_it(tmp
     assert ("NanPlant.fmu", "NanPlant.fmu") in page.plant.options
     page._on_run()
     run = runs.current
-    wait_for(lambda: (page.refresh(), not run.active)[1], 120, "the run to end")
+    try:
+        wait_for(lambda: (page.refresh(), not run.active)[1], 120, "the run to end")
+    finally:
+        runs.shutdown()
     assert run.state == "failed"
     assert "theta[2]" in run.error and "t = 0.1" in run.error, run.error
     assert 0.09 <= run.time < 0.1 + 1e-9
@@ -137,6 +153,8 @@ runs = Runs(sys.argv[1], sys.argv[2])
 run = runs.start({"scenario": None, "stop_time": 60.0, "realtime": 1.0})
 while run.state != "running":
     runs.poll(); time.sleep(0.05)
+    if not run.active:
+        print(-1, run.error, flush=True); sys.exit(1)
 print(runs._process.pid, flush=True)
 time.sleep(120)
 """
@@ -150,10 +168,72 @@ def test_a_server_killed_outright_leaves_no_run_behind(tmp_path, fmu_paths):
     holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(tmp_path), str(next(iter(fmu_paths.values())).parent)],
                               stdout=subprocess.PIPE, text=True, cwd=tmp_path,
                               env={"PYTHONPATH": str(Path(__file__).resolve().parents[2]), "PATH": "/usr/bin:/bin"})
-    worker = int(holder.stdout.readline())
+    line = holder.stdout.readline()
+    assert not line.startswith("-1"), line
+    worker = int(line)
     under_it = descendants(worker) | {worker}
     holder.send_signal(signal.SIGKILL)
     holder.wait()
     wait_for(lambda: not any(alive(pid) for pid in under_it), 20, "the run's processes to end")
     metrics = tmp_path / "out" / "serve" / "1-star" / "metrics.json"
     wait_for(metrics.is_file, 5, "the stopped run's metrics.json")
+
+
+def test_a_run_whose_process_is_killed_fails_saying_so(tmp_path, fmu_paths):
+    import os
+    import signal
+
+    runs = Runs(tmp_path, str(next(iter(fmu_paths.values())).parent))
+    try:
+        run = runs.start({"scenario": None, "stop_time": 60.0, "realtime": 1.0})
+        wait_for(lambda: (runs.poll(), run.state == "running")[1], 60, "the run to go")
+        os.kill(runs._process.pid, signal.SIGKILL)
+        wait_for(lambda: (runs.poll(), not run.active)[1], 10, "the run to end")
+        assert run.state == "failed" and f"exit code {-signal.SIGKILL}" in run.error
+    finally:
+        runs.shutdown()
+
+
+def test_a_trace_keeps_every_stride_th_row_however_the_rows_come():
+    import numpy as np
+
+    from orchestrator.tools.serve.traces import Trace
+
+    for chunk in (1, 7, 171, 512):
+        trace, k = Trace(["k"], width=100), np.arange(5000)
+        for start in range(0, len(k), chunk):
+            trace.add(k[start:start + chunk] * 0.1, k[start:start + chunk, None])
+        kept = trace.column("k")
+        assert 100 <= len(trace) <= 200 and kept[0] == 0
+        assert set(np.diff(kept)) == {trace.stride}, chunk      # evenly spaced, at the stride
+        assert np.allclose(trace.time, kept * 0.1)
+
+
+def test_pause_holds_a_change_made_while_paused_is_set_at_once_and_resume_moves_the_pacer_on(tmp_path):
+    import multiprocessing
+    import threading
+
+    from orchestrator.cosim.realtime import Pacer
+    from orchestrator.tools.serve.steering import Steering, StopRequested
+
+    ours, theirs = multiprocessing.Pipe()
+    pacer = Pacer(5e-4, 1.0)
+    pacer(0)
+    start = pacer.start
+    steering = Steering(theirs, tmp_path / "events.csv", pacer)
+    ours.send(("pause",))
+    threading.Timer(0.3, lambda: ours.send(("set", "controller", "Kp[1]", 90.0))).start()
+    t0 = time.perf_counter()
+    assert steering(16, 0.008) == [("controller", "Kp[1]", 90.0)]     # set while paused: handed over at once
+    assert time.perf_counter() - t0 >= 0.25
+    assert ours.recv() == ("paused", 0.008)
+    threading.Timer(0.3, lambda: ours.send(("resume",))).start()
+    assert steering(16, 0.008) == []                # asked again at the same point: held there until Resume
+    assert ours.recv() == ("resumed", 0.008)
+    assert pacer.start - start >= 0.5               # the pacer moved on by the time paused: no race to catch up
+    steering.applied(0.008, "controller.Kp[1]", 75.0, 90.0)
+    ours.send(("stop",))
+    with pytest.raises(StopRequested):
+        steering(17, 0.0085)                        # a paced run looks at every point
+    steering.close()
+    assert (tmp_path / "events.csv").read_text() == "time,variable,old,new\n0.008,controller.Kp[1],75.0,90.0\n"

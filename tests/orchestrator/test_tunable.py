@@ -21,7 +21,11 @@ class Steer:
         self.at, self.changes, self.applied_, self.refused_ = at, list(changes), [], []
 
     def __call__(self, k, t):
-        return self.changes if k == self.at else None
+        """The changes once, at point ``at`` (the master asks again at the same point until nothing comes)."""
+        if k == self.at and self.changes:
+            changes, self.changes = self.changes, []
+            return changes
+        return None
 
     def applied(self, t, name, old, new):
         self.applied_.append((t, name, old, new))

@@ -1,7 +1,7 @@
 """What guards ``serve``: the access token on every request, and the folder nothing may leave.
 
 * The token is made once per server (:func:`new_token`, 256 bits from :mod:`secrets`). A request carries it in the
-  query (``?token=...``, the URL the command prints) or in the cookie :data:`COOKIE` set from it (as Jupyter
+  query (``?token=...``, the URL the command prints) or in the cookie set from it (:func:`cookie_name`; as Jupyter
   does): the page's scripts, styles and websocket then send the cookie. :func:`admits` compares in constant time.
 * A path the page names (a scenario, an FMU, a file to download) must lie under the folder ``serve`` was
   started in: :func:`under` resolves it (``..`` and symbolic links included) and refuses it otherwise.
@@ -13,6 +13,12 @@ import secrets
 from pathlib import Path
 
 COOKIE = "delta_cosim_token"
+"""The cookie's name, followed by the port (:func:`cookie_name`): cookies ignore ports, so two servers on one machine
+keep one each."""
+
+
+def cookie_name(port: int) -> str:
+    return f"{COOKIE}_{port}"
 
 
 class OutsideFolder(ValueError):

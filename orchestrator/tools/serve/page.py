@@ -26,6 +26,7 @@ FAST_PLOT_S = 1.5
 """The plots of a run that goes as fast as it can are redrawn at most this often (s): each redraw of the five live
 plots costs the browser about a third of a second of CPU here (Bokeh's layout and paint, software-rendered), and
 on two cores that time comes off the run (benchmarks/serve_speed.py)."""
+MODES = [("", "the scenario's"), ("combined", "combined"), ("cartesian", "cartesian")]
 PACES = [("", "as fast as it can"), ("0.5", "0.5x real time"), ("1", "real time"), ("2", "2x real time"),
          ("5", "5x real time")]
 STATE_WORDS = {"starting": "starting (loading the FMUs)", "running": "running", "paused": "paused",
@@ -80,9 +81,13 @@ class Page:
     def request(self) -> dict:
         """The run the choices ask for; ValueError (OutsideFolder: a path not under the folder) naming the value."""
         what, plant = self.what.value, self.plant.value
-        offered = dict(self.what.options)
-        if what not in offered:
+        if what not in self._offered["what"]:       # the server's own copy: the browser's options can be rewritten
             raise ValueError(f"{what!r} is not one of the systems offered")
+        if plant not in self._offered["plant"]:
+            raise ValueError(f"{plant!r} is not one of the plants offered")
+        for choice, allowed in ((self.mode, MODES), (self.pace, PACES)):
+            if choice.value not in dict(allowed):
+                raise ValueError(f"{choice.title.lower()} {choice.value!r} is not one of {[v for v, _ in allowed]}")
         scenario = what if what in self.builtin.values() else str(under(self.root, what))
         if plant and plant not in plants():
             plant = str(under(self.root, plant))
@@ -108,8 +113,8 @@ class Page:
         what, plant = self._options()
         self.what = Select(title="System", options=what, value=what[0][0], width=330, name="what")
         self.plant = Select(title="Plant", options=plant, value="", width=220, name="plant")
-        self.mode = Select(title="Planner mode", value="", width=150, name="mode",
-                           options=[("", "the scenario's"), ("combined", "combined"), ("cartesian", "cartesian")])
+        self._offered = {"what": {v for v, _ in what}, "plant": {v for v, _ in plant}}
+        self.mode = Select(title="Planner mode", value="", width=150, name="mode", options=MODES)
         self.stop = TextInput(title="Stop time [s]", value="", placeholder="the scenario's", width=110, name="stop")
         self.pace = Select(title="Pace", options=PACES, value="", width=150, name="pace")
         self.buttons = {label: Button(label=label, width=80, button_type=kind) for label, kind in

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import multiprocessing
 import re
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,6 +58,26 @@ class Runs:
         self.runs: list = []
         self._conn = self._process = None
         self._context = multiprocessing.get_context("spawn")
+        self._spare = None          # (pipe, process) of the next run's process, started ahead (worker.spare)
+        self._closing = False       # shutdown has begun: no spare is started any more
+        self._ending = []           # processes of ended runs, not yet reaped
+        self.watch = self.unwatch = None   # watch(pipe) / unwatch(pipe): an event loop's, to poll when it has data
+        self.listeners = []         # called when a run ends (each page: refresh now, not at its next tick)
+
+    def ready(self) -> None:
+        """Start the next run's process now, so that a click runs in a process already up (a fifth to a half of
+        a second sooner). Called when the server starts and when a run ends, never while one goes."""
+        if not self._closing and (self._spare is None or not self._spare[1].is_alive()):
+            self._spare = self._spawn()
+
+    def _spawn(self):
+        from .worker import spare
+
+        ours, theirs = self._context.Pipe()
+        process = self._context.Process(target=spare, args=(theirs,), name="delta-cosim serve run", daemon=True)
+        process.start()
+        theirs.close()
+        return ours, process
 
     @property
     def current(self):
@@ -70,8 +91,6 @@ class Runs:
     def start(self, request: dict) -> Run:
         """Start a run of ``request`` (``scenario``, ``plant``, ``mode``, ``stop_time``, ``realtime``; paths
         already checked to be under the folder); RuntimeError while another one runs."""
-        from .worker import work
-
         if self.current is not None and self.current.active:
             raise RuntimeError(f"run {self.current.number} is still going: stop it first")
         number = self._next_number()
@@ -79,12 +98,13 @@ class Runs:
         folder = self.out / f"{number}-{label}"
         request = dict(request, folder=str(folder), fmu_dir=str(self.fmu_dir))
         run = Run(number, label, folder, request)
-        ours, theirs = self._context.Pipe()
-        process = self._context.Process(target=work, args=(request, theirs), name=f"delta-cosim serve run {number}",
-                                        daemon=True)
-        process.start()
-        theirs.close()
+        ready = self._spare is not None and self._spare[1].is_alive()
+        ours, process = self._spare if ready else self._spawn()
+        self._spare = None
+        ours.send(request)
         self._conn, self._process = ours, process
+        if self.watch is not None:
+            self.watch(ours)
         self.runs.append(run)
         return run
 
@@ -101,21 +121,26 @@ class Runs:
         return True
 
     def poll(self) -> None:
-        """Take everything the current run's process has said; note its death if it died without a word."""
+        """Take everything the current run's process has said; a process that ended without its last word (killed,
+        crashed) ends its run as failed, saying so."""
         run, conn = self.current, self._conn
         if run is None or conn is None:
             return
+        ended = False
         try:
             while conn.poll():
                 self._take(run, conn.recv())
-        except (EOFError, OSError):
-            pass
-        if run.active and not self._process.is_alive() and not conn.poll():
-            code = self._process.exitcode
+        except (EOFError, OSError):      # its end of the pipe is closed: it has ended
+            ended = True
+        if run.active and (ended or not self._process.is_alive()):
+            self._process.join(timeout=1.0)
             run.state = "failed"
-            run.error = f"the run's process ended (exit code {code}) before the run did"
+            run.error = f"the run's process ended (exit code {self._process.exitcode}) before the run did"
         if not run.active:
             self._close()
+            self.ready()
+            for listener in list(self.listeners):
+                listener()
 
     def _take(self, run: Run, message) -> None:
         kind = message[0]
@@ -149,25 +174,62 @@ class Runs:
                 run.metrics = json.loads(metrics.read_text())
 
     def _close(self) -> None:
+        """Let go of the ended run's pipe and process; the process, which leaves at once after its last word, is
+        reaped later (:meth:`_reap`), never waited for here: the server's loop goes on."""
         if self._process is not None:
-            self._process.join(timeout=5)
+            self._ending.append(self._process)
         if self._conn is not None:
+            if self.unwatch is not None:
+                self.unwatch(self._conn)
             self._conn.close()
         self._conn = self._process = None
+        self._reap()
+
+    def _reap(self) -> None:
+        self._ending = [p for p in self._ending if p.is_alive()]     # is_alive reaps an ended one
 
     def shutdown(self, wait: float = 20.0) -> None:
-        """Stop the current run (Stop, then SIGTERM, then SIGKILL) and wait for its process: none is left."""
+        """Stop the current run (Stop, then SIGTERM, then SIGKILL) and wait for its process, and the spare one's:
+        none is left."""
+        self._closing = True
+        if self._spare is not None:
+            conn, spare = self._spare
+            self._spare = None
+            _end(conn, spare)
         process = self._process
-        if process is None:
-            return
-        if process.is_alive():
+        if process is not None and process.is_alive():
             self.command("stop")
-            process.join(timeout=wait)
-        if process.is_alive():
+            deadline = time.monotonic() + wait
+            while process.is_alive() and time.monotonic() < deadline:
+                self.poll()                  # the run's last rows and word: it never blocks on a full pipe
+                process.join(timeout=0.05)
+        if process is not None and process.is_alive():
             process.terminate()
             process.join(timeout=5)
-        if process.is_alive():
+        if process is not None and process.is_alive():
             process.kill()
             process.join()
         self.poll()
         self._close()
+        for ended in self._ending:
+            ended.join(timeout=10)
+            if ended.is_alive():
+                ended.kill()
+                ended.join()
+        self._ending = []
+
+
+def _end(conn, process) -> None:
+    """A spare run process told to leave (None), then made to."""
+    try:
+        conn.send(None)
+    except OSError:
+        pass
+    process.join(timeout=10)
+    if process.is_alive():
+        process.terminate()
+        process.join(timeout=5)
+    if process.is_alive():
+        process.kill()
+        process.join()
+    conn.close()

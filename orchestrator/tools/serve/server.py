@@ -10,10 +10,11 @@ from __future__ import annotations
 import mimetypes
 from pathlib import Path
 
-from .gate import COOKIE, OutsideFolder, admits, under
+from .gate import OutsideFolder, admits, cookie_name, under
 
 POLL_MS = 100
-"""How often the server takes what the run's process has said (its pipe must never fill up)."""
+"""How often the server looks at the run's process besides when its pipe has data (the event loop's handler, so
+that the pipe never fills up and holds the run back)."""
 
 
 def _handlers():
@@ -31,7 +32,7 @@ def _handlers():
         def initialize(self, root):
             self.root = root
 
-        def get(self, name):
+        async def get(self, name):
             try:
                 path = under(self.root, name)
             except OutsideFolder as exc:
@@ -39,12 +40,17 @@ def _handlers():
             if not path.is_file():
                 raise HTTPError(404, f"{name}: no such file")
             self.set_header("Content-Type", mimetypes.guess_type(path.name)[0] or "application/octet-stream")
-            self.write(path.read_bytes())
+            self.set_header("X-Content-Type-Options", "nosniff")
+            self.set_header("Content-Security-Policy", "sandbox")   # a file's own scripts never run as the page
+            with open(path, "rb") as f:                              # in pieces: a 1 h results.csv is gigabytes
+                while piece := f.read(1 << 20):
+                    self.write(piece)
+                    await self.flush()
 
     return Forbidden, Files
 
 
-def _token_cookie(token: str):
+def _token_cookie(token: str, cookie: str):
     from tornado.web import OutputTransform
 
     class TokenCookie(OutputTransform):
@@ -57,7 +63,7 @@ def _token_cookie(token: str):
 
         def transform_first_chunk(self, status_code, headers, chunk, finishing):
             if self.sets:
-                headers.add("Set-Cookie", f"{COOKIE}={token}; Path=/; HttpOnly; SameSite=Strict")
+                headers.add("Set-Cookie", f"{cookie}={token}; Path=/; HttpOnly; SameSite=Strict")
             return super().transform_first_chunk(status_code, headers, chunk, finishing)
 
     return TokenCookie
@@ -70,20 +76,22 @@ def make_server(root: Path, runs, token: str, host: str = "127.0.0.1", port: int
     from bokeh.application.handlers.function import FunctionHandler
     from bokeh.server.server import BaseServer
     from bokeh.server.tornado import BokehTornado
-    from bokeh.server.util import bind_sockets, create_hosts_allowlist
+    from bokeh.server.util import bind_sockets
     from tornado.httpserver import HTTPServer
     from tornado.ioloop import IOLoop, PeriodicCallback
 
     from .page import REFRESH_MS, Page
 
     forbidden, files = _handlers()
+    sockets, port = bind_sockets(host, port)
+    cookie_key = cookie_name(port)
 
     class Guarded(BokehTornado):
         """Bokeh's application, with every request through the gate first."""
 
         def find_handler(self, request, **kwargs):
             query = request.query_arguments.get("token")
-            cookie = request.cookies.get(COOKIE)
+            cookie = request.cookies.get(cookie_key)
             if not admits(token, query[0].decode("utf-8", "replace") if query else None,
                           cookie.value if cookie is not None else None):
                 return self.get_handler_delegate(request, forbidden)
@@ -95,16 +103,24 @@ def make_server(root: Path, runs, token: str, host: str = "127.0.0.1", port: int
         for part in (view.layout if isinstance(view.layout, list) else [view.layout]):
             doc.add_root(part)
         doc.add_periodic_callback(view.refresh, REFRESH_MS)
+        ended = lambda: doc.add_next_tick_callback(view.refresh)   # noqa: E731  (a run's end shows at once)
+        runs.listeners.append(ended)
+        doc.on_session_destroyed(lambda context: runs.listeners.remove(ended))
 
-    sockets, port = bind_sockets(host, port)
     wildcard = host in ("0.0.0.0", "::", "")
-    origins = ["*"] if wildcard else [f"{host}:{port}", f"127.0.0.1:{port}", f"localhost:{port}"]
-    app = Guarded({"/": Application(FunctionHandler(page))}, extra_websocket_origins=create_hosts_allowlist(
-                  origins, port), absolute_url=f"http://{host}:{port}",
+    named = f"[{host}]" if ":" in host else host
+    origins = ["*"] if wildcard else [f"{named}:{port}", f"127.0.0.1:{port}", f"localhost:{port}"]
+    # the token stays out of the session token Bokeh embeds in the page (it copies cookies and headers there)
+    app = Guarded({"/": Application(FunctionHandler(page))}, extra_websocket_origins=origins,
+                  absolute_url=f"http://{named}:{port}", exclude_cookies=[cookie_key], exclude_headers=["Cookie"],
                   extra_patterns=[(r"/files/(.*)", files, {"root": Path(root).resolve()})],
-                  transforms=[_token_cookie(token)])
+                  transforms=[_token_cookie(token, cookie_key)])
     http = HTTPServer(app)
     http.add_sockets(sockets)
     server = BaseServer(IOLoop.current(), app, http)
-    PeriodicCallback(runs.poll, POLL_MS).start()
+    loop = IOLoop.current()
+    runs.watch = lambda pipe: loop.add_handler(pipe.fileno(), lambda fd, events: runs.poll(), IOLoop.READ)
+    runs.unwatch = lambda pipe: loop.remove_handler(pipe.fileno())
+    PeriodicCallback(runs.poll, POLL_MS).start()     # a process that dies without a word, too
+    runs.ready()
     return server, port

@@ -21,7 +21,7 @@ class Trace:
         self.time = np.zeros(0)
         self.rows = np.zeros((0, len(self.names)))
         self.stride, self.generation = 1, 0
-        self._phase = 0          # rows come in until the next one kept (stride > 1)
+        self._seen = 0           # rows offered so far: row i is kept when i is a multiple of the stride
 
     def __len__(self) -> int:
         return len(self.time)
@@ -29,17 +29,16 @@ class Trace:
     def add(self, times, rows) -> None:
         """Rows at ``times`` (s), in order, after those already added."""
         times, rows = np.asarray(times, dtype=float), np.asarray(rows, dtype=float).reshape(len(times), -1)
+        first, self._seen = self._seen, self._seen + len(times)
         if self.stride > 1:
-            keep = np.arange(self._phase, len(times), self.stride)
-            self._phase = int((self._phase - len(times)) % self.stride)
+            keep = np.arange((-first) % self.stride, len(times), self.stride)
             times, rows = times[keep], rows[keep]
         self.time = np.concatenate([self.time, times])
         self.rows = np.vstack([self.rows, rows])
-        while len(self.time) > 2 * self.width:
+        while len(self.time) > 2 * self.width:      # kept: rows 0, s, 2s, ...; then 0, 2s, 4s, ...
             self.time, self.rows = self.time[::2], self.rows[::2]
             self.stride *= 2
             self.generation += 1
-            self._phase = 0       # (an approximation: the next row kept is the next to come)
 
     def column(self, name: str) -> np.ndarray:
         return self.rows[:, self.names.index(name)]

@@ -49,19 +49,49 @@ def _files(folder: Path) -> list:
     return sorted(p.name for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
 
 
-def work(request: dict, conn) -> None:
-    """The process's body: ``request`` (the page's choices: ``scenario``, ``plant``, ``mode``, ``stop_time``,
-    ``realtime``, ``folder``, ``fmu_dir``) run, every outcome told up ``conn``."""
+def spare(conn) -> None:
+    """A run's process started before it is asked for (:class:`~.runs.Runs` keeps one ready): the interpreter, the
+    master's imports and the figures' process (:class:`~orchestrator.outputs.plot_process.PlotProcess`, importing
+    matplotlib) are ready when the page's request comes down ``conn``; then :func:`work`. None, or the pipe closed:
+    it leaves without running."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # the server's Ctrl-C: it stops this run with Stop, then waits
     _end_with_the_server()
     os.environ["MPLBACKEND"] = "Agg"
+    import fmpy.fmi2  # noqa: F401  (what a run imports, imported while the process waits)
+
+    from ...cosim import master  # noqa: F401
+    from ...outputs.plot_process import PlotProcess
+    from .. import run_folder  # noqa: F401
+
+    plotter = PlotProcess()
+    try:
+        request = conn.recv()
+    except (EOFError, OSError):
+        request = None
+    try:
+        if request is not None:
+            work(request, conn, plotter)
+    finally:
+        plotter.close()
+    from ...common.process import leave
+
+    leave(0, hard=True)      # at once: the server is not kept waiting for this interpreter's teardown
+
+
+def work(request: dict, conn, plotter=None) -> None:
+    """The run's body: ``request`` (the page's choices: ``scenario``, ``plant``, ``mode``, ``stop_time``,
+    ``realtime``, ``folder``, ``fmu_dir``) run, every outcome told up ``conn``; ``plotter``: the figures' process
+    (None: one is started)."""
     folder = Path(request["folder"])
     try:
-        outcome = _run(request, conn, folder)
+        outcome = _run(request, conn, folder, plotter)
     except BaseException as exc:                 # never silent: every failure is one line on the page
         outcome = ("failed", _line(exc), _files(folder))
-    conn.send(outcome)
-    conn.close()
+    try:
+        conn.send(outcome)
+        conn.close()
+    except OSError:             # the server is gone: the run folder holds what the run left
+        pass
 
 
 def _end_with_the_server() -> None:
@@ -76,18 +106,19 @@ def _end_with_the_server() -> None:
 
 
 def _line(exc: BaseException) -> str:
-    """The one line the command line prints for ``exc``."""
-    from ..refusal import refusal
+    """The one line the page shows for ``exc``: what the library says (a refusal, an FMU's failure), or, for a bug,
+    the exception's type and text."""
     from ...common.errors import CosimError, FmuFileError, ScenarioError
 
+    text = " ".join(str(exc).split())
     if isinstance(exc, (ScenarioError, FmuFileError, OSError)):
-        return f"error: {refusal(exc)}"
+        return f"error: {text}"
     if isinstance(exc, CosimError):
-        return f"the co-simulation failed: {' '.join(str(exc).split())}"
-    return f"unexpected error (a bug: please report it): {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
+        return f"the co-simulation failed: {text}"
+    return f"unexpected error (a bug: please report it): {type(exc).__name__}: {text[:300]}"
 
 
-def _run(request, conn, folder):
+def _run(request, conn, folder, plotter):
     from ...common.errors import CosimError
     from ...cosim.realtime import Pacer
     from ..arguments import scenario_from_args
@@ -101,7 +132,8 @@ def _run(request, conn, folder):
                      tolerance=None, input=None)
     scenario = scenario_from_args(args, request.get("mode"))
     stop = scenario.start_time + scenario.steps * scenario.step_size
-    conn.send(("scenario", dict(scenario.metrics), scenario.step_size, scenario.start_time, stop))
+    conn.send(("scenario", dict(scenario.metrics), scenario.step_size, scenario.start_time, stop))   # (fails:
+    # the server is gone, and so is the run)
     paths = built_fmus(request["fmu_dir"], scenario)
     instance, gains = tunable_gains(scenario, paths)
     conn.send(("gains", instance, gains))
@@ -110,8 +142,8 @@ def _run(request, conn, folder):
     folder.mkdir(parents=True, exist_ok=True)
     steering = Steering(conn, folder / "events.csv", pacer)
     try:
-        metrics, _ = run_into_folder(scenario, paths, folder, "serve", realtime=pacer, watchers=[Feed(conn)],
-                                     steer=steering, progress=_quiet)
+        metrics, _ = run_into_folder(scenario, paths, folder, "serve", realtime=pacer, plotter=plotter,
+                                     watchers=[Feed(conn)], steer=steering, progress=_quiet)
     except CosimError as exc:
         if exc.interrupted:
             return "stopped", " ".join(str(exc).split()), _files(folder)
