@@ -72,13 +72,13 @@ def run(scenario: Scenario, fmu_paths: dict, progress=None, observers=None, inst
     wraps each loaded FMU (e.g. :class:`orchestrator.cosim.timing.TimedFmu`). ``pacer(k)``, if given, is
     called at the top of each communication point (e.g. :class:`orchestrator.cosim.realtime.Pacer`).
     ``report(line)``, if given, is told of each algebraic loop found, before the first step.
-    ``steer(k, t)``, if given, is called at the top of each communication point after the pacer, and may
-    block there (a pause) or stop the run (a KeyboardInterrupt whose text says how, its ``stopped_as`` the
-    CosimError's ``signal_name``); it returns None or changes ``[(instance, variable, value)]`` of tunable parameters,
-    which are set before the point's exchange, after which it is asked again at the same point until it returns
-    none (:meth:`~orchestrator.fmi.base.FmuBase.set_tunable`),
-    each then told to ``steer.applied(t, "instance.variable", old, new)``, or, refused (no such variable, not
-    tunable), to ``steer.refused(t, "instance.variable", reason)``.
+    ``steer(k, t)``, if given, is called at the top of each communication point, after the pacer. It may block
+    there (a pause), stop the run (a KeyboardInterrupt whose text says how; its ``stopped_as`` becomes the
+    CosimError's ``signal_name``), or return changes ``[(instance, variable, value)]`` of tunable parameters: each
+    is set before the point's exchange (:meth:`~orchestrator.fmi.base.FmuBase.set_tunable`) and told to
+    ``steer.applied(t, "instance.variable", old, new)``, or, refused (no such instance or variable, not tunable),
+    to ``steer.refused(t, "instance.variable", reason)``; then it is asked again at the same point, until it
+    returns none.
 
     Raises ScenarioError before any FMU is instantiated for wiring problems,
     InitialisationError when an FMU refuses its parameters or fails to initialise

@@ -17,7 +17,7 @@ import numpy as np
 from ...cosim.recording import signal_columns
 from . import robot_view
 from .choices import built_in_scenarios, files_under, plants
-from .gate import OutsideFolder, under
+from .gate import under
 from .worker import GAINS
 
 REFRESH_MS = 400
@@ -79,7 +79,8 @@ class Page:
         return what, plant
 
     def request(self) -> dict:
-        """The run the choices ask for; ValueError (OutsideFolder: a path not under the folder) naming the value."""
+        """The run the choices ask for; ValueError (:class:`~.gate.OutsideFolder`: a path not under the folder) naming
+        the value."""
         what, plant = self.what.value, self.plant.value
         if what not in self._offered["what"]:       # the server's own copy: the browser's options can be rewritten
             raise ValueError(f"{what!r} is not one of the systems offered")
