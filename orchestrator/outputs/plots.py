@@ -81,6 +81,15 @@ matplotlib's margins, spans fewer columns than that, so a bucket is narrower tha
 bucket is drawn as its min and its max: every column shows the extremes of the rows it covers."""
 
 
+def numeric_rows(rows) -> np.ndarray:
+    """A chunk's ``rows`` as floats: typed columns (an object array) with their numbers as floats, text and bytes as
+    NaN (not drawn)."""
+    if rows.dtype != object:
+        return np.asarray(rows, dtype=float)
+    return np.array([[float(v) if isinstance(v, (int, float)) else np.nan for v in r] for r in rows],
+                    dtype=float).reshape(rows.shape)
+
+
 class PlotData:
     """What the plots need, thinned while the run goes: per time bucket, the min and max of
     every signal (so a spike inside a bucket still shows) and the bucket's first row (for
@@ -112,9 +121,7 @@ class PlotData:
         self._previous_acc, self.used = None, 0
 
     def chunk(self, k, t, rows):
-        if rows.dtype == object:     # typed columns: numbers as floats, text and bytes not drawn
-            rows = np.array([[float(v) if isinstance(v, (int, float)) else np.nan for v in r] for r in rows],
-                            dtype=float).reshape(rows.shape)
+        rows = numeric_rows(rows)
         parts = [rows, rows[:, self._ref] - rows[:, self._meas]] if self._ref else [rows]
         if self._acc:
             acc = rows[:, self._acc]

@@ -81,7 +81,7 @@ def test_the_page_loads_with_the_token_and_a_page_without_it_is_403(session, bro
     other.close()
     assert page.goto(server.url).status == 200      # (the fixture loaded it first: again, as a reload)
     page.get_by_role("button", name="Run").wait_for()
-    assert "the paper's star" in _model(page, "what", "options").__str__()
+    assert "the paper's star" in str(_model(page, "what", "options"))
 
 
 def test_run_pause_resume_a_kp_change_and_the_metrics_of_the_run_folder(session, tmp_path):

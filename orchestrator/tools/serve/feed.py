@@ -9,17 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...outputs.plots import numeric_rows
+
 MAX_ROWS = 4_000
 """Rows sent over a whole run, at most (and its last row): twice what a page shows of a line (:mod:`.traces`),
 small messages (a chunk of the star is about 11 kB) that the server takes as they come."""
-
-
-def numeric(rows) -> np.ndarray:
-    """``rows`` as floats: an object array's numbers as they are, text and bytes as NaN."""
-    if rows.dtype != object:
-        return np.asarray(rows, dtype=float)
-    return np.array([[float(v) if isinstance(v, (int, float)) else np.nan for v in r] for r in rows],
-                    dtype=float).reshape(rows.shape)
 
 
 class Feed:
@@ -43,7 +37,7 @@ class Feed:
         times = np.asarray(t, dtype=float)[keep]
         if len(times) and self.conn is not None:
             try:
-                self.conn.send(("rows", times, numeric(rows[keep])))
+                self.conn.send(("rows", times, numeric_rows(rows[keep])))
             except OSError:         # the server is gone: the run goes on to its end (the steering stops it)
                 self.conn = None
 

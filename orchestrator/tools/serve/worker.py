@@ -25,14 +25,14 @@ def _quiet(k, n):
 def tunable_gains(scenario, paths) -> tuple:
     """(instance, {"Kp[1]": value, ...}) of the first FMU in ``scenario`` whose gains (:data:`GAINS`, 3 each) are
     tunable parameters: their start values, with the scenario's own parameters over them; (None, {}) if none."""
-    from fmpy import read_model_description
+    from ...fmi.files import read_fmu_file
 
     for spec in scenario.fmus:
         path = paths.get(spec.fmu, spec.fmu)
         if not str(path).endswith(".fmu") or not Path(path).is_file():
             continue
         names = {f"{g}[{j}]" for g in GAINS for j in (1, 2, 3)}
-        found = {v.name: v for v in read_model_description(str(path)).modelVariables if v.name in names}
+        found = {v.name: v for v in read_fmu_file(path, spec.interface)[0].modelVariables if v.name in names}
         if len(found) == len(names) and all(v.variability == "tunable" for v in found.values()):
             given = spec.parameters or {}
             values = {}
