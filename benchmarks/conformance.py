@@ -1,6 +1,6 @@
 """The Modelica Reference FMUs through ``delta-cosim run``, case by case against fmpy (issue 14).
 
-Runs every model x interface case that fmpy's simulate_fmu runs (26) as the conformance tests do
+Runs every model x interface case that fmpy's simulate_fmu runs (37: FMI 1.0, 2.0 and 3.0) as the conformance tests do
 (tests/conformance/reference_cases.py holds the cases, the grids, fmpy's side and the comparison),
 and prints one row per case: rows ours/fmpy's at the grid, the largest difference against fmpy
 (normalised: |a - b| / max(1, |b|) in co-simulation, |a - b| / the signal's range in model
@@ -105,12 +105,17 @@ def _document(lines, refusals, summary) -> str:
     head = [
         "# Conformance: the Modelica Reference FMUs against fmpy",
         "",
-        "Every model x interface case of the Modelica Reference FMUs (FMI 2.0 and 3.0, linux64) that",
+        "Every model x interface case of the Modelica Reference FMUs (FMI 1.0, 2.0 and 3.0, linux64) that",
         f"fmpy {_fmpy_version()}'s `simulate_fmu` runs, through `delta-cosim run FILE.fmu --interface ...` on the",
         "DefaultExperiment grid (start = startTime else 0, stop = stopTime else start + 1 s, step = stepSize",
         "else (stop - start) / 500), compared with fmpy on the same grid. Feedthrough is fed",
         "expected/Feedthrough_in.csv with its integers clamped to +-2^53 (fmpy reads input files through",
         "float64). Roberts (a DAE) is out of scope; Clocks (Scheduled Execution only) must be refused.",
+        "",
+        "FMI 1.0 has one file per interface (fmi1/cs, fmi1/me; Resource has no model exchange build). Its",
+        "Stair asks to end the run at 9 s in model exchange (fmiEventUpdate's terminateSimulation); a FMI 1.0",
+        "slave has no way to ask (no fmiTerminated status), so the co-simulation Stair runs to 10 s in fmpy",
+        "and here alike, its counter held at 10 (the FMU logs an error at the 10 s event and returns fmiOK).",
         "",
         f"- Co-simulation: |ours - fmpy| <= {rc.CS_TOL:g} * max(1, |fmpy|) for floats.",
         f"- Model exchange (CVode, relative tolerance {rc.ME_RELATIVE_TOLERANCE:g} on both sides): |ours - fmpy| <= "

@@ -97,7 +97,7 @@ def _not_finite(fmu, names, values, t: float) -> None:
     """Raise FmuError naming the first output that is NaN or infinite (if any)."""
     for name, value in zip(names, values):
         if isinstance(value, float) and not math.isfinite(value):
-            call = "fmi3GetFloat64" if fmu.md.fmiVersion.startswith("3") else "fmi2GetReal"
+            call = {"3": "fmi3GetFloat64", "1": "fmiGetReal"}.get(fmu.md.fmiVersion[0], "fmi2GetReal")
             raise FmuError(fmu.name, call, t, f"output {name} = {value!r} is not finite", fmu.log)
 
 

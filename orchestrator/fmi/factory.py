@@ -1,9 +1,11 @@
-"""The one place that chooses an FMU's wrapper: :func:`open_fmu`, over the four siblings.
+"""The one place that chooses an FMU's wrapper: :func:`open_fmu`, over the six siblings.
 
 FMI 2.0 co-simulation (:class:`~orchestrator.fmi.fmi2_cs.Fmi2CoSimulation`), FMI 2.0 model exchange
 integrated by the master (:class:`~orchestrator.fmi.fmi2_me.Fmi2ModelExchange`), FMI 3.0 co-simulation
 (:class:`~orchestrator.fmi.fmi3_cs.Fmi3CoSimulation`) or model exchange
-(:class:`~orchestrator.fmi.fmi3_me.Fmi3ModelExchange`). The FMI 3.0 and model exchange ones (with
+(:class:`~orchestrator.fmi.fmi3_me.Fmi3ModelExchange`), FMI 1.0 co-simulation
+(:class:`~orchestrator.fmi.fmi1_cs.Fmi1CoSimulation`) or model exchange
+(:class:`~orchestrator.fmi.fmi1_me.Fmi1ModelExchange`). The FMI 1.0, 3.0 and model exchange ones (with
 fmpy's FMI 3.0 and SUNDIALS modules) are imported when an FMU needs them.
 """
 from __future__ import annotations
@@ -20,6 +22,12 @@ def open_fmu(path, instance_name: str, interface: str = "", logging_on: bool = T
         raise ValueError(f"interface = {interface!r} must be one of {list(INTERFACES)}")
     md, members = read_fmu_file(path, interface)
     exchange = interface == "model_exchange" or (not interface and md.coSimulation is None)
+    if md.fmiVersion == "1.0":
+        if exchange:
+            from .fmi1_me import Fmi1ModelExchange
+            return Fmi1ModelExchange(path, instance_name, logging_on, (md, members))
+        from .fmi1_cs import Fmi1CoSimulation
+        return Fmi1CoSimulation(path, instance_name, logging_on, (md, members))
     if md.fmiVersion.startswith("3"):
         if exchange:
             from .fmi3_me import Fmi3ModelExchange

@@ -116,7 +116,7 @@ def _safe_members(path: Path) -> set:
     return {info.filename for info in infos}
 
 
-FMI_VERSIONS = ("2.0", "3.0")
+FMI_VERSIONS = ("1.0", "2.0", "3.0")
 """The fmiVersion values whose FMUs the master runs (FMI 3.0 also as 3.0.x)."""
 
 
@@ -139,7 +139,7 @@ def _check_fmi_version(path: Path) -> None:
     if version not in FMI_VERSIONS and not re.fullmatch(r"3\.0\.\d+", version or ""):
         said = "no fmiVersion" if version is None else f"fmiVersion = {version!r}"
         raise FmuFileError(path, f"modelDescription.xml declares {said}; delta-cosim reads FMI "
-                                 f"{' and '.join(FMI_VERSIONS)} FMUs")
+                                 f"{', '.join(FMI_VERSIONS[:-1])} and {FMI_VERSIONS[-1]} FMUs")
 
 
 def _extract(path, unzipdir=None) -> str:

@@ -1,4 +1,4 @@
-"""A Model Exchange FMU (FMI 2.0 or 3.0), integrated by the master so that it steps like a co-simulation FMU.
+"""A Model Exchange FMU (FMI 1.0, 2.0 or 3.0), integrated by the master so that it steps like a co-simulation FMU.
 
 The importer's part of FMI 2.0 (section 3.1), over each communication step [t, t + h]:
 
@@ -30,7 +30,8 @@ The importer's part of FMI 2.0 (section 3.1), over each communication step [t, t
 :class:`Integrated` holds this for both versions; the siblings
 :class:`orchestrator.fmi.fmi2_me.Fmi2ModelExchange` and :class:`orchestrator.fmi.fmi3_me.Fmi3ModelExchange`
 put it over their version's calls (FMI 3.0: fmi3UpdateDiscreteStates,
-fmi3GetContinuousStateDerivatives).
+fmi3GetContinuousStateDerivatives), and :class:`orchestrator.fmi.fmi1_me.Fmi1ModelExchange` over FMI 1.0's
+(fmiEventUpdate, no modes, fmiCompletedIntegratorStep after every step).
 """
 from __future__ import annotations
 
@@ -92,6 +93,7 @@ class Integrated(FmuBase):
     interface = "model_exchange"
     _UPDATE = ("", "")          #: the event update: (FMI name, fmpy method), the sibling's
     _DERIVATIVES = ""           #: the fmpy method that gets the state derivatives, the sibling's
+    _NOMINALS = "getNominalsOfContinuousStates"     #: the fmpy method that gets the states' nominals
 
     def __init__(self, path, instance_name: str, logging_on: bool = True, description=None):
         super().__init__(path, instance_name, logging_on, description)
@@ -102,17 +104,31 @@ class Integrated(FmuBase):
     def exit_initialization(self):
         super().exit_initialization()
         self._update_discrete_states()
-        self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
+        self._continuous_time_mode()
         md, fmu = self.md, self._slave
         self._solver = _solver(nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
                                get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
                                get_dx=getattr(fmu, self._DERIVATIVES), get_z=fmu.getEventIndicators,
-                               get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
+                               get_nominals=getattr(fmu, self._NOMINALS), set_time=fmu.setTime,
                                input=_HeldInputs(), startTime=self.time, relativeTolerance=self.tolerance)
 
     def _fmi(self, name: str) -> str:
         """The FMI function's name in this FMU's version, for messages."""
         return self.FMI + name
+
+    def _event_mode(self):
+        """Into event mode (FMI 2.0, 3.0; FMI 1.0 has no modes)."""
+        self._call(self._fmi("EnterEventMode"), self._slave.enterEventMode)
+
+    def _continuous_time_mode(self):
+        """Back into continuous-time mode (FMI 2.0, 3.0; FMI 1.0 has no modes)."""
+        self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
+
+    def _completed_step(self) -> tuple:
+        """(step event, terminate) from the completed-integrator-step call, where the FMU needs it."""
+        if not self.md.modelExchange.needsCompletedIntegratorStep:
+            return False, False
+        return self._call(self._fmi("CompletedIntegratorStep"), self._slave.completedIntegratorStep)
 
     def _update_discrete_states(self):
         """Event iteration until no more is needed; remembers the next time event. A request to terminate
@@ -163,10 +179,10 @@ class Integrated(FmuBase):
             self._restart = True
             if not self._initialised:
                 return write(values)
-            self._call(self._fmi("EnterEventMode"), self._slave.enterEventMode)
+            self._event_mode()
             write(values)
             self._update_discrete_states()
-            self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
+            self._continuous_time_mode()
         return write_in_event_mode
 
     def do_step(self, t: float, h: float):
@@ -193,15 +209,12 @@ class Integrated(FmuBase):
                 time = self._next_event
             self.time = time
             self._call(self._fmi("SetTime"), self._slave.setTime, time)
-            step_event, terminate = False, False
-            if self.md.modelExchange.needsCompletedIntegratorStep:
-                step_event, terminate = self._call(self._fmi("CompletedIntegratorStep"),
-                                                   self._slave.completedIntegratorStep)
+            step_event, terminate = self._completed_step()
             if terminate:
                 raise FmuTerminated(self.name, time)
             if state_event or time_event or step_event:
-                self._call(self._fmi("EnterEventMode"), self._slave.enterEventMode)
+                self._event_mode()
                 self._update_discrete_states()
-                self._call(self._fmi("EnterContinuousTimeMode"), self._slave.enterContinuousTimeMode)
+                self._continuous_time_mode()
                 self._solver.reset(time)
         self.time = self._solver_time = end

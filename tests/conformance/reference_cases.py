@@ -5,10 +5,12 @@ benchmarks/conformance.py (the table in docs/conformance.md).
 
 The FMUs are test data from outside the project: they are found only through the environment
 variable ``REFERENCE_FMUS``, a folder laid out like the Reference-FMUs release
-(``fmi2/*.fmu``, ``fmi3/*.fmu``, ``expected/<Model>_out.csv``, ``expected/Feedthrough_in.csv``).
+(``fmi2/*.fmu``, ``fmi3/*.fmu``, ``expected/<Model>_out.csv``, ``expected/Feedthrough_in.csv``), and
+``fmi1/cs/*.fmu``, ``fmi1/me/*.fmu``: FMI 1.0 has one file per interface (issue 25).
 
 A *case* is one FMU file and one interface it offers (co-simulation or model exchange); fmpy
-0.3.32 runs 26 of them. Out of scope: Roberts (a DAE) and Clocks (Scheduled Execution only,
+0.3.32 runs 37 of them: 26 in FMI 2.0 and 3.0, 11 in FMI 1.0 (Resource has no FMI 1.0 model exchange
+build). Out of scope: Roberts (a DAE) and Clocks (Scheduled Execution only,
 which ``delta-cosim run`` must refuse with exit 2).
 
 The grid (issue 14): start = DefaultExperiment startTime else 0 s; stop = its stopTime else
@@ -73,9 +75,16 @@ OUT_OF_SCOPE = {"Roberts": "a DAE (fmpy's simulate_fmu does not finish it), out 
 MODELS = {"fmi2": ("BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol"),
           "fmi3": ("BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "StateSpace", "VanDerPol")}
 """The models fmpy 0.3.32 runs in both interfaces: 6 x 2 + 7 x 2 = 26 cases."""
-EXPECTED_CASE_IDS = tuple(f"{v}/{m}/{i}" for v, ms in MODELS.items() for m in ms for i in INTERFACES)
+FMI1_MODELS = {"co_simulation": ("BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol"),
+               "model_exchange": ("BouncingBall", "Dahlquist", "Feedthrough", "Stair", "VanDerPol")}
+"""The FMI 1.0 builds, one file per interface (fmi1/cs, fmi1/me): 6 + 5 = 11 cases."""
+FMI1_FOLDERS = {"co_simulation": "cs", "model_exchange": "me"}
+EXPECTED_CASE_IDS = (tuple(f"{v}/{m}/{i}" for v, ms in MODELS.items() for m in ms for i in INTERFACES)
+                     + tuple(f"fmi1/{m}/{i}" for i, ms in FMI1_MODELS.items() for m in ms))
 STOPPING = {"Stair": 9.0}
-"""Models that ask to terminate, and when (s): Stair at 9 s, in FMI 2 and 3, CS and ME."""
+"""Models that ask to terminate, and when (s): Stair at 9 s, in FMI 2 and 3, CS and ME, and in FMI 1.0 ME.
+An FMI 1.0 slave cannot ask (FMI 1.0 has no fmiTerminated status): its Stair runs on to the stop time,
+its counter held at 10 (the FMU logs an error at the 10 s event and returns fmiOK), in fmpy as in ours."""
 
 FLOAT_TYPES = {"Real", "Float32", "Float64"}
 INT_TYPES = {"Integer", "Enumeration", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64"}
@@ -86,9 +95,9 @@ TEXT_TYPES = {"String", "Binary"}
 # --- cases and grids -------------------------------------------------------------------------
 
 def reference_root() -> Path | None:
-    """The folder ``$REFERENCE_FMUS``, or None where it is unset or empty."""
+    """The folder ``$REFERENCE_FMUS`` (made absolute), or None where it is unset or empty."""
     value = os.environ.get(ENV, "").strip()
-    return Path(value) if value else None
+    return Path(value).resolve() if value else None     # the runs start in folders of their own
 
 
 @dataclass(frozen=True)
@@ -110,6 +119,8 @@ class Case:
     @property
     def stops_at(self) -> float | None:
         """The time (s) the model asks to terminate, or None when it runs to its stop time."""
+        if self.fmi == "fmi1" and not self.me:
+            return None
         return STOPPING.get(self.model)
 
     @property
@@ -128,8 +139,10 @@ def cases(root: Path) -> list[Case]:
     An FMU offering neither co-simulation nor model exchange (Clocks: Scheduled Execution only) is
     no case (see :func:`refused`), nor is a model of OUT_OF_SCOPE."""
     found = []
-    for fmi in ("fmi2", "fmi3"):
-        for path in sorted((Path(root) / fmi).glob("*.fmu")):
+    folders = [("fmi2", Path(root) / "fmi2"), ("fmi3", Path(root) / "fmi3")]
+    folders += [("fmi1", Path(root) / "fmi1" / f) for f in FMI1_FOLDERS.values()]
+    for fmi, folder in folders:
+        for path in sorted(folder.glob("*.fmu")):
             if path.stem in OUT_OF_SCOPE:
                 continue
             md = _model_description(path)

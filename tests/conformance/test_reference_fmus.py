@@ -1,6 +1,6 @@
 """The Modelica Reference FMUs through the real ``delta-cosim run``, against fmpy (issue 14).
 
-Every case (26: tests/conformance/reference_cases.py) is run as a subprocess on its
+Every case (37, FMI 1.0, 2.0 and 3.0: tests/conformance/reference_cases.py) is run as a subprocess on its
 DefaultExperiment grid and compared with fmpy's simulate_fmu on the same grid (CS to 1e-9
 relative, ME within 1e-5 of each signal's range at CVode tolerance 1e-8; integers exactly).
 Then: Stair's terminate request at 9 s (exit 0, the stderr line, metrics.json), Clocks refused
@@ -54,7 +54,7 @@ def _write_csv(path, rows):
 
 
 def _extra_runs(work):
-    """The command lines beyond the 26 cases: name -> (command, out folder, input file or None)."""
+    """The command lines beyond the 37 cases: name -> (command, out folder, input file or None)."""
     def folder(name):
         (work / name).mkdir(parents=True, exist_ok=True)
         return work / name
@@ -109,7 +109,7 @@ def _case(case_id):
     return next(c for c in CASES if c.id == case_id)
 
 
-def test_the_cases_are_the_26_fmpy_runs():
+def test_the_cases_are_the_37_fmpy_runs():
     """$REFERENCE_FMUS holds every case fmpy runs (a partial folder would silently test less)."""
     assert tuple(c.id for c in CASES) == tuple(sorted(rc.EXPECTED_CASE_IDS))
     assert [p.name for p in rc.refused(ROOT)] == ["Clocks.fmu"]
