@@ -81,7 +81,7 @@ def _is_a_name(scenario) -> bool:
 
 
 def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface=None, fmu_dir=FMU_DIR,
-        observers=(), progress=False, keep=True):
+        observers=(), progress=False, keep=True, scheme=None):
     """Co-simulate a scenario, as ``delta-cosim run`` does, and return what it recorded.
 
     Parameters
@@ -111,6 +111,8 @@ def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface
     keep : bool
         Keep the rows in memory, in the Results (default). False keeps none (for long runs: the observers see
         every row; the metrics are computed all the same).
+    scheme : {"gauss_seidel", "jacobi"}, optional
+        The master's scheme, whatever the scenario says (default: the scenario's).
 
     Returns
     -------
@@ -143,17 +145,20 @@ def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface
     from .outputs.progress import Progress
     from .results import Results
     from .tools.prepare import built_fmus, with_choices
-    from .tools.run_folder import metrics_observer, run_summary, tell
+    from .common.notes import note
+    from .tools.run_folder import metrics_observer, run_summary
 
-    chosen = with_choices(load_scenario(scenario, stop_time), mode, plant, plant_interface)
+    chosen = with_choices(load_scenario(scenario, stop_time), mode, plant, plant_interface, scheme)
     paths = built_fmus(fmu_dir, chosen)
     metrics, _, _ = metrics_observer(chosen)
     memory = MemoryObserver() if keep else None
     handed = [metrics] + ([memory] if memory is not None else []) + [as_observer(o) for o in observers]
     label = Path(chosen.source).stem
+    for line in chosen.notes:
+        note(line)
     try:
         done = run_master(chosen, paths, Progress(label) if progress else None, observers=handed,
-                          report=tell)
+                          report=note)
     except CosimError as exc:
         exc.results = Results.of(exc.results, {}, *(memory.arrays() if memory is not None else ()))
         raise
@@ -162,7 +167,7 @@ def run(scenario=None, *, stop_time=None, mode=None, plant=None, plant_interface
 
 def tune(scenario=None, *, plant=None, plant_interface=None, trials=50, workers=None, scheduler=None,
          stop_time=None, objective="peak", seed=None, trial_timeout=None, fmu_dir=FMU_DIR, out=None,
-         progress=False):
+         progress=False, scheme=None):
     """Find the controller's gains by co-simulation on the plant FMU, as ``delta-cosim tune`` does.
 
     Trial 0 is the scenario's own gains; the others are asked of optuna's TPE sampler, each a Dask task that
@@ -196,6 +201,8 @@ def tune(scenario=None, *, plant=None, plant_interface=None, trials=50, workers=
         Also write tune.csv, tune.json, tuned.toml and tune.png there (default: write nothing).
     progress : bool
         Show a progress bar on stderr.
+    scheme : {"gauss_seidel", "jacobi"}, optional
+        The master's scheme for the trials, whatever the scenario says (default: the scenario's).
 
     Returns
     -------
@@ -225,7 +232,7 @@ def tune(scenario=None, *, plant=None, plant_interface=None, trials=50, workers=
     check_timeout(trial_timeout)
     require_optuna()
     problem = prepare_study(scenario, plant=plant, plant_interface=plant_interface, trials=trials,
-                            stop_time=stop_time, objective=objective, seed=seed, fmu_dir=fmu_dir)
+                            stop_time=stop_time, objective=objective, seed=seed, fmu_dir=fmu_dir, scheme=scheme)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
                                 or scheduler):
         raise ScenarioError(f"workers = {workers!r}: a number >= 1 of local workers, without a scheduler",
@@ -237,7 +244,7 @@ def tune(scenario=None, *, plant=None, plant_interface=None, trials=50, workers=
 
 def identify(log, scenario=None, *, plant=None, plant_interface=None, estimate=None, method="closed_loop",
              window=0.5, noise=None, validate=None, validate_scenario=None, workers=None, scheduler=None,
-             fmu_dir=FMU_DIR, out=None, progress=False):
+             fmu_dir=FMU_DIR, out=None, progress=False, scheme=None):
     """Fit plant parameters to a logged run, as ``delta-cosim identify`` does.
 
     Parameters
@@ -263,6 +270,8 @@ def identify(log, scenario=None, *, plant=None, plant_interface=None, estimate=N
         A LocalCluster of ``workers`` (default: the cores), or a running Dask scheduler's address.
     out : str or os.PathLike, optional
         Also write identify.json, identified.toml and the figures there.
+    scheme : {"gauss_seidel", "jacobi"}, optional
+        The master's scheme for the simulations, whatever the scenario says (default: the scenario's).
 
     Returns
     -------
@@ -286,7 +295,7 @@ def identify(log, scenario=None, *, plant=None, plant_interface=None, estimate=N
     if validate_scenario is not None and validate is None:
         raise ScenarioError("validate_scenario needs a validation log (validate)", argument="validate_scenario")
     problem = prepare_fit(log, scenario, plant=plant, plant_interface=plant_interface, estimate=estimate or {},
-                          method=method, window=window, noise=noise, fmu_dir=fmu_dir)
+                          method=method, window=window, noise=noise, fmu_dir=fmu_dir, scheme=scheme)
     validation = prepare_validation(problem, validate, validate_scenario, plant, plant_interface, fmu_dir)
     fit, data = finish_fit(problem, out, workers, scheduler, validation, FitProgress() if progress else None)
     return IdentifyResult(fit, data)

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from .common.errors import CosimError, FmuFileError, ResultsWriteError, ScenarioError, Terminated
+from .common.notes import as_lines
 from .common.process import leave, write_file
 from .system.scenario import DEFAULT_SCENARIO
 from .tools import analyze, compare, prepare, run_folder, ssp_command
@@ -132,7 +133,8 @@ def main(argv=None) -> int:
         return _interrupted(exc)
     try:
         _check_flags(args)
-        args.func(args)
+        with as_lines():         # the library's notes (warnings) as the command's own lines on stderr
+            args.func(args)
     except ResultsWriteError as exc:
         print(f"delta-cosim: {exc}", file=sys.stderr)
         return 1

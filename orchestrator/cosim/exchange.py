@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from operator import itemgetter
 
+from ..common.notes import note
 from ..fmi.base import FmuError
 from ..fmi.values import is_float
 from .schedule import Loop, Member, plan
@@ -53,9 +54,12 @@ def exchange_plan(members: list):
 def checked_reader(m: WiredFmu, names, into=None):
     """(t) -> the outputs ``names`` of ``m`` at t (s), each Real checked to be finite (the sum of finite values
     minus itself is 0, of a NaN or an infinity, or an overflowing sum, it is not: then checked value by value).
+    One that is not stops the run (FmuError), or, where ``m.non_finite`` is "record", is recorded as it is, with
+    one note naming the first such output and its time.
     With ``into`` = (a, b), the op (row, t, k) -> None that reads them, so checked, into row[a:b] (one call
     fewer per read: the master reads every FMU every step)."""
     read, fmu = m.fmu.reader(names), m.fmu
+    not_finite = _stop_at_non_finite if m.non_finite == "stop" else _recorder_of_non_finite(m)
     kinds = [fmu.kind(n) for n in names]
     if all(is_float(k) for k in kinds):
         if into is not None:
@@ -65,7 +69,7 @@ def checked_reader(m: WiredFmu, names, into=None):
                 values = read()
                 s = sum(values)
                 if s - s:
-                    _not_finite(fmu, names, values, t)
+                    not_finite(fmu, names, values, t)
                 row[a:b] = values
             return read_floats_into
 
@@ -73,7 +77,7 @@ def checked_reader(m: WiredFmu, names, into=None):
             values = read()
             s = sum(values)
             if s - s:
-                _not_finite(fmu, names, values, t)
+                not_finite(fmu, names, values, t)
             return values
         return read_floats
     floats = [i for i, k in enumerate(kinds) if is_float(k)]
@@ -82,7 +86,7 @@ def checked_reader(m: WiredFmu, names, into=None):
         values = read()
         for i in floats:
             if not math.isfinite(values[i]):
-                _not_finite(fmu, names, values, t)
+                not_finite(fmu, names, values, t)
         return values
     if into is not None:
         a, b = into
@@ -93,12 +97,28 @@ def checked_reader(m: WiredFmu, names, into=None):
     return read_typed
 
 
-def _not_finite(fmu, names, values, t: float) -> None:
+def _first_non_finite(names, values):
+    return next(((n, v) for n, v in zip(names, values) if isinstance(v, float) and not math.isfinite(v)),
+                (None, None))
+
+
+def _stop_at_non_finite(fmu, names, values, t: float) -> None:
     """Raise FmuError naming the first output that is NaN or infinite (if any)."""
-    for name, value in zip(names, values):
-        if isinstance(value, float) and not math.isfinite(value):
-            call = {"3": "fmi3GetFloat64", "1": "fmiGetReal"}.get(fmu.md.fmiVersion[0], "fmi2GetReal")
-            raise FmuError(fmu.name, call, t, f"output {name} = {value!r} is not finite", fmu.log)
+    name, value = _first_non_finite(names, values)
+    if name is not None:
+        call = {"3": "fmi3GetFloat64", "1": "fmiGetReal"}.get(fmu.md.fmiVersion[0], "fmi2GetReal")
+        raise FmuError(fmu.name, call, t, f"output {name} = {value!r} is not finite", fmu.log)
+
+
+def _recorder_of_non_finite(m: WiredFmu):
+    """A check of the outputs that lets NaN and infinite values through, noting the first one of ``m`` (once)."""
+    def record(fmu, names, values, t: float) -> None:
+        name, value = _first_non_finite(names, values)
+        if name is not None and not m.noted_non_finite:
+            m.noted_non_finite = True
+            note(f"FMU '{fmu.name}': output {name} = {value!r} at t = {t:.6g} s is not finite; recorded as it is "
+                 f"(non_finite = \"record\"), and every later value too")
+    return record
 
 
 def fill_row(members, row: list, t: float) -> None:

@@ -90,6 +90,8 @@ class WiredFmu:
     sources: dict                #: fed input -> row position of its source, a Transformed one, or (table, column)
                                  #: of an input file
     read_all: object = None      #: set once instantiated: (t s) -> every output, each Real checked finite
+    non_finite: str = "stop"     #: a NaN or infinite output: "stop" the run (FmuError) or "record" it, noted once
+    noted_non_finite: bool = False   #: whether a recorded NaN or infinite output was noted
 
     @property
     def end(self) -> int:
@@ -141,7 +143,7 @@ def wire(scenario: Scenario, fmus: dict, steps: dict):
                                     f"{spec.fmu}.{name}, which the connection from {source} already feeds")
             fed[spec.fmu][name] = (table, column)
     members = [WiredFmu(fmus[i], outputs[i], offsets[i], steps[i], whole_steps(steps[i], scenario.step_size),
-                        fed[i]) for i in order]
+                        fed[i], non_finite=scenario.non_finite) for i in order]
     return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
 
 

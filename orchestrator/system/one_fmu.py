@@ -3,7 +3,8 @@
 The instance is called ``m`` (columns ``m.<name>``, as in a scenario with ``[fmus.m]``).
 Start time: the DefaultExperiment's ``startTime``, else 0; stop time: its ``stopTime``,
 else start + 1 s; communication step: its ``stepSize``, else (stop - start) / 500. Each can
-be overridden; an input file feeds the FMU's inputs (:mod:`orchestrator.system.inputs`).
+be overridden; an input file feeds the FMU's inputs (:mod:`orchestrator.system.inputs`). A NaN or infinite
+output is recorded as fmpy records it (``non_finite = "record"``), with one note naming the first.
 """
 from __future__ import annotations
 
@@ -40,4 +41,5 @@ def fmu_scenario(path, interface: str = "", stop_time=None, step_size=None, tole
             raise ScenarioError(f"input file {input_file}: no such file")
         inputs = (InputSpec(str(file), INSTANCE),)
     spec = FmuSpec(INSTANCE, str(path.resolve()), interface=interface or "", tolerance=tolerance)
-    return Scenario((spec,), (), (), start, float(stop_time), float(step_size), {}, source, inputs=inputs)
+    return Scenario((spec,), (), (), start, float(stop_time), float(step_size), {}, source, inputs=inputs,
+                    non_finite="record")

@@ -31,6 +31,10 @@ SCHEMES = ("gauss_seidel", "jacobi")
 steps on the outputs of the last communication point)."""
 LOOP_TOLERANCE, LOOP_ITERATIONS = 1e-10, 50
 """What ``loop_tolerance`` and ``loop_iterations`` are when a scenario does not set them."""
+NON_FINITE = ("stop", "record")
+"""``[master].non_finite``: what a NaN or infinite output of an FMU does: "stop" the run there (the default for a
+scenario: our FMUs refuse such inputs anyway), or "record" it as it is, as fmpy does, with one note naming the first
+(the default for a lone FMU, ``run FILE.fmu``)."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,7 @@ class Scenario:
     + offset, in the units the master sees (SI through port maps)."""
     outputs: dict = field(default_factory=dict)     #: ``[outputs]``: ``format`` of the results file (csv, parquet)
     notes: tuple = ()                #: one-line notes on how the file was read, said before the run (str)
+    non_finite: str = "stop"         #: NON_FINITE
 
     @property
     def built_in(self) -> tuple:
@@ -118,6 +123,12 @@ class Scenario:
 
     def _with_spec(self, new: FmuSpec) -> "Scenario":
         return replace(self, fmus=tuple(new if s.name == new.name else s for s in self.fmus))
+
+    def with_scheme(self, scheme: str) -> "Scenario":
+        """The same scenario under ``scheme`` (SCHEMES), whatever its file says; ScenarioError for another."""
+        if scheme not in SCHEMES:
+            raise ScenarioError(f"{self.source}: scheme {scheme!r} must be one of {list(SCHEMES)}")
+        return replace(self, scheme=scheme)
 
     def with_times(self, stop_time=None, step_size=None) -> "Scenario":
         """A copy with another stop time or step (s)."""
@@ -203,7 +214,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
         raise ScenarioError(f"{source}: [tune] must be a table, got {shown(data['tune'])}")
     master = data.get("master", {})
     _check_keys("[master]", master, ("start_time", "stop_time", "step_size", "loop_tolerance", "loop_iterations",
-                                      "scheme"), source)
+                                      "scheme", "non_finite"), source)
     start = master.get("start_time", 0.0)
     if isinstance(start, bool) or not isinstance(start, (int, float)) or not math.isfinite(start):
         raise ScenarioError(f"{source}: [master].start_time = {start!r} must be a finite number")
@@ -284,9 +295,13 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     scheme = master.get("scheme", "gauss_seidel")
     if scheme not in SCHEMES:
         raise ScenarioError(f"{source}: [master].scheme = {scheme!r} must be one of {list(SCHEMES)}")
+    non_finite = master.get("non_finite", "stop")
+    if non_finite not in NON_FINITE:
+        raise ScenarioError(f"{source}: [master].non_finite = {shown(non_finite)} must be one of {list(NON_FINITE)}")
     inputs = _inputs(data.get("inputs", []), names, source, base_dir)
     return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source,
-                    tolerance, iterations, inputs, scheme, transforms, _outputs(data.get("outputs", {}), source))
+                    tolerance, iterations, inputs, scheme, transforms, _outputs(data.get("outputs", {}), source),
+                    non_finite=non_finite)
 
 
 OUTPUT_FORMATS = ("csv", "parquet")

@@ -18,12 +18,14 @@ What the archive says becomes the scenario:
   step from our annotation, else OSP's ``FixedStepAlgorithm baseStepSize``, else the smallest
   component step (else the smallest stepSize the FMUs' DefaultExperiments give: SSP 1.0 has no
   step of its own); the start and stop time from the ``ssd:DefaultExperiment`` (a given stop
-  time replaces its ``stopTime``).
+  time replaces its ``stopTime``);
+* **scheme**: our annotation's where it gives one; else an archive whose DefaultExperiment carries OSP's
+  ``FixedStepAlgorithm`` runs under Jacobi, as libcosim runs it, and a note says so; else Gauss-Seidel.
 
 An archive that ``delta-cosim export-ssp`` wrote carries annotations of our own
 (``type="org.delta-cosim"``, :mod:`orchestrator.tools.ssp_export`): which of our FMUs each component
 is, its contract, port maps, ``step_size_parameter`` and parameters as the scenario gave
-them, the scheme, loop settings, ``[[initial]]`` links and ``[metrics]``. They come back,
+them, the scheme, what a non-finite output does, loop settings, ``[[initial]]`` links and ``[metrics]``. They come back,
 so the archive runs as the scenario it came from, to the last bit: the values the export
 derived for other tools (each ``step_size_parameter``, the ``[[initial]]`` targets, the
 port maps' conversions on the connections) are recognised and given back as what they
@@ -55,7 +57,7 @@ import zipfile
 from pathlib import Path
 
 from ..common.errors import ScenarioError
-from .scenario import SCHEMES, Scenario, check_times
+from .scenario import NON_FINITE, SCHEMES, Scenario, check_times
 from .ssp_elements import NS, check_elements, located, qname
 from .ssp_parameters import bind_parameters, check_binding
 from .ssp_specs import fmu_spec, without_derived
@@ -114,11 +116,12 @@ def read_ssp(path, stop_time=None) -> Scenario:
     connections, transforms = read_connections(system, by_name, units, ours, file)
     start, stop, step = read_times(root, components, ours, stop_time, file)
     check_times(start, stop, step, source)
-    scheme, tolerance, iterations, initial, metrics = "gauss_seidel", None, None, (), {}
+    scheme, notes = _scheme(root, ours, file)
+    tolerance, iterations, initial, metrics, non_finite = None, None, (), {}, "stop"
     if ours is not None:
-        scheme = ours.get("scheme", "gauss_seidel")
-        if scheme not in SCHEMES:
-            raise ScenarioError(f"{located(file, ours)} scheme = {scheme!r} must be one of {list(SCHEMES)}")
+        non_finite = ours.get("nonFinite", "stop")
+        if non_finite not in NON_FINITE:
+            raise ScenarioError(f"{located(file, ours)} nonFinite = {non_finite!r} must be one of {list(NON_FINITE)}")
         tolerance = float(ours.get("loopTolerance")) if ours.get("loopTolerance") else None
         iterations = int(ours.get("loopIterations")) if ours.get("loopIterations") else None
         initial = tuple((i.get("from"), i.get("to")) for i in ours.iterfind("dc:Initial", NS))
@@ -132,7 +135,24 @@ def read_ssp(path, stop_time=None) -> Scenario:
                                         f"{end.split('.', 1)[0]!r}")
     specs = [without_derived(s, initial) for s in specs]
     return Scenario(tuple(specs), tuple(connections), initial, start, stop, step, metrics, source, tolerance,
-                    iterations, (), scheme, transforms)
+                    iterations, (), scheme, transforms, notes=notes, non_finite=non_finite)
+
+
+def _scheme(root, ours, file: str) -> tuple:
+    """(scheme, notes): our annotation's ``scheme`` where it gives one; else Jacobi where the DefaultExperiment
+    carries OSP's ``FixedStepAlgorithm`` (libcosim runs such an archive so), with a note saying so; else
+    Gauss-Seidel."""
+    if ours is not None and ours.get("scheme") is not None:
+        scheme = ours.get("scheme")
+        if scheme not in SCHEMES:
+            raise ScenarioError(f"{located(file, ours)} scheme = {scheme!r} must be one of {list(SCHEMES)}")
+        return scheme, ()
+    osp = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
+                    "/osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    if osp is None:
+        return "gauss_seidel", ()
+    return "jacobi", (f"{file}: OSP's FixedStepAlgorithm: run as libcosim runs it, under the Jacobi scheme (every "
+                      f"FMU steps on the outputs of the last communication point)",)
 
 
 def _fmpy_ssd(path: Path):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..common.errors import ScenarioError
 from ..common.process import write_file
-from .arguments import add_fmu_dir, add_scenario
+from .arguments import add_fmu_dir, add_scenario, add_scheme
 from .prepare import built_fmus
 
 
@@ -20,6 +20,7 @@ def add_parser(subparsers) -> None:
     a = subparsers.add_parser("analyze", help="python-control analysis of the scenario's PID at its start pose")
     add_scenario(a, "scenario TOML file (default: the paper's star), SSP archive or OSP system structure")
     a.add_argument("--out", default="out/analyze", help="output folder (default out/analyze)")
+    add_scheme(a)
     add_fmu_dir(a)
     a.set_defaults(func=cmd_analyze)
 
@@ -108,6 +109,7 @@ def cmd_analyze(args) -> None:
     from ..system.load import load_scenario
 
     scenario = load_scenario(args.scenario)
+    scenario = scenario.with_scheme(args.scheme) if args.scheme else scenario
     settings, gains, theta0, h_pid, h_plant = loop_at_start(scenario, args.fmu_dir)
     robot = settings.robot
     with warnings.catch_warnings():

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from fmus import FMU_DIR
 
+SCHEMES = ("gauss_seidel", "jacobi")
+"""The scheme option's choices (orchestrator.system.scenario.SCHEMES, named here: this module stays light)."""
+
 
 SCENARIO_FILES = ("scenario TOML file (default: the paper's star), an SSP archive (.ssp) or an OSP system "
                   "structure (OspSystemStructure.xml or its folder)")
@@ -26,7 +29,7 @@ def add_fmu_dir(parser) -> None:
 
 def add_run_options(parser, name: str) -> None:
     """What ``run`` and ``compare`` (``name``) both take after their own arguments: the plant in place of the
-    scenario's, the output folder, the stop time, the output interval and ``--fmu-dir``."""
+    scenario's, the output folder, the stop time, the scheme, the output interval and ``--fmu-dir``."""
     parser.add_argument("--plant", help="a plant FMU file that meets the plant contract, or the name of one of "
                                         "ours (DeltaPlantNative, DeltaPlantNative3, DeltaMultibody), in place of "
                                         "the scenario's")
@@ -35,6 +38,7 @@ def add_run_options(parser, name: str) -> None:
                              "master integrates a model-exchange FMU with CVode")
     parser.add_argument("--out", default=f"out/{name}", help=f"output folder (default out/{name})")
     add_stop_time(parser)
+    add_scheme(parser)
     parser.add_argument("--output-interval", type=float, metavar="S",
                         help="write a row of results.csv every S seconds, a multiple of the master step "
                              "(default: every step); the metrics still use every step")
@@ -42,6 +46,13 @@ def add_run_options(parser, name: str) -> None:
                         help="the results file: results.csv or results.parquet (typed columns, zstd; needs the "
                              "'parquet' extra); default: the scenario's [outputs] format, else csv")
     add_fmu_dir(parser)
+
+
+def add_scheme(parser) -> None:
+    """The scheme option: the master's scheme, in place of the scenario's (any system: TOML, SSP, OSP, a lone FMU)."""
+    parser.add_argument("--scheme", choices=SCHEMES,
+                        help="the master's scheme, whatever the scenario says: gauss_seidel (ours: in dependency "
+                             "order) or jacobi (libcosim's: every FMU steps on the last point's outputs)")
 
 
 def add_stop_time(parser) -> None:
@@ -60,7 +71,8 @@ def scenario_from_args(args, mode=None):
     if args.scenario and scenario_kind(args.scenario) == "fmu":
         return lone_fmu(args, mode)
     scenario = load_scenario(args.scenario, getattr(args, "stop_time", None))
-    return with_choices(scenario, mode, getattr(args, "plant", None), getattr(args, "plant_interface", None))
+    return with_choices(scenario, mode, getattr(args, "plant", None), getattr(args, "plant_interface", None),
+                        getattr(args, "scheme", None))
 
 
 def lone_fmu(args, mode=None):
@@ -77,5 +89,6 @@ def lone_fmu(args, mode=None):
     if mode:
         raise ScenarioError(f"{args.command} needs a scenario with our planner, not an FMU alone ({args.scenario})")
     given = {name: getattr(args, name, None) for name in ("interface", "stop_time", "step_size", "tolerance", "input")}
-    return fmu_scenario(args.scenario, given["interface"] or "", given["stop_time"], given["step_size"],
-                        given["tolerance"], given["input"])
+    alone = fmu_scenario(args.scenario, given["interface"] or "", given["stop_time"], given["step_size"],
+                         given["tolerance"], given["input"])
+    return alone.with_scheme(args.scheme) if getattr(args, "scheme", None) else alone

@@ -3,18 +3,21 @@ our FMUs that it names, built where needed (:func:`built_fmus`), and our planner
 (:func:`planner_settings`); and the ``build`` command, which builds them all (:func:`add_parser`, :func:`cmd_build`)."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from fmus import FMU_DIR
 
 from ..common.errors import ScenarioError
+from ..common.notes import note
 
 
-def with_choices(scenario, mode=None, plant=None, plant_interface=None):
+def with_choices(scenario, mode=None, plant=None, plant_interface=None, scheme=None):
     """A copy of ``scenario`` with the planner's ``mode`` ("cartesian" or "combined"), the ``plant`` (an FMU file,
-    relative to the current folder, or the name of one of ours, built where needed) and the plant's
-    ``plant_interface`` ("co_simulation" or "model_exchange") replaced where given (None: the scenario's)."""
+    relative to the current folder, or the name of one of ours, built where needed), the plant's
+    ``plant_interface`` ("co_simulation" or "model_exchange") and the master's ``scheme`` ("gauss_seidel" or
+    "jacobi", whatever the scenario's file says) replaced where given (None: the scenario's)."""
+    if scheme:
+        scenario = scenario.with_scheme(scheme)
     if plant:
         from fmus import BUILT_IN
 
@@ -45,8 +48,7 @@ def built_fmus(fmu_dir, scenario) -> dict:
             raise ScenarioError(f"{scenario.source}: {why}")
 
     def announce(names):
-        print(f"delta-cosim: building {', '.join(names)} in {fmu_dir} (missing, or older than their sources)",
-              file=sys.stderr, flush=True)
+        note(f"building {', '.join(names)} in {fmu_dir} (missing, or older than their sources)")
     return ensure_fmus(fmu_dir, scenario.built_in, announce)
 
 

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from ..common.errors import CosimError, ScenarioError
+from ..common.notes import note
 from ..common.process import write_file
 from ..outputs.progress import Progress
 from .arguments import SCENARIO_FILES, add_run_options, add_scenario, scenario_from_args
@@ -88,11 +89,6 @@ def run_summary(metrics, results, pacer=None) -> dict:
     return summary
 
 
-def tell(line: str) -> None:
-    """A line about the run (an algebraic loop found, a key ignored) on stderr, as the command line says it."""
-    print(f"delta-cosim: {line}", file=sys.stderr, flush=True)
-
-
 def run_into_folder(scenario, paths, out_dir: Path, label: str, output_interval=None, plots: bool = True, realtime=None,
              plotter=None, fmt=None, watchers=(), steer=None, progress=None):
     """Run, streaming results.csv (kept also when an FMU fails), then metrics.json and the plots.
@@ -133,12 +129,12 @@ def _run_and_record(scenario, paths, out_dir, label, output_interval, plotter, r
     if plotter is not None and scenario.metrics:     # it makes the figures while the run goes
         plotter.prepare(scenario.metrics, out_dir, waypoints, title)
     pacer = realtime if isinstance(realtime, Pacer) or realtime is None else Pacer(scenario.step_size, realtime)
-    for note in scenario.notes:
-        tell(note)
+    for line in scenario.notes:
+        note(line)
     try:
         watchers, steer, progress = live
         results = run(scenario, paths, progress or Progress(label), observers=observers + list(watchers),
-                      pacer=pacer, report=tell, steer=steer)
+                      pacer=pacer, report=note, steer=steer)
     except CosimError as exc:
         fate = "; ".join(f"{name}: {what}" for name, what in exc.teardown.items())
         write_file(out_dir / "error.txt", f"{exc}\nFMU instances: {fate}\n")

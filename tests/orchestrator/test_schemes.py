@@ -87,6 +87,11 @@ def test_analyze_reports_the_loop_of_the_scheme(fmu_dir, tmp_path, capsys):
     assert docs["jacobi"]["coupled_pole_radius_of_scheme"] == docs["jacobi"]["coupled_pole_radius_delayed"]
     assert docs["gauss_seidel"]["coupled_pole_radius_of_scheme"] == docs["gauss_seidel"]["coupled_pole_radius"]
     assert docs["jacobi"]["coupled_pole_radius_of_scheme"] != docs["gauss_seidel"]["coupled_pole_radius_of_scheme"]
+    # --scheme in place of the file's
+    assert main(["analyze", str(tmp_path / "gauss_seidel.toml"), "--scheme", "jacobi", "--out", str(tmp_path / "flag"),
+                 "--fmu-dir", fmu_dir]) == 0
+    assert "this scenario's scheme (jacobi) runs the loop" in capsys.readouterr().out
+    assert json.loads((tmp_path / "flag" / "analysis.json").read_text()) == docs["jacobi"]
 
 
 def test_scheme_and_connection_transformations_are_checked(tmp_path):
@@ -100,3 +105,67 @@ def test_scheme_and_connection_transformations_are_checked(tmp_path):
     assert parse_scenario(data).transforms == {}
     data["connections"][1].update(factor=-2.0)
     assert parse_scenario(data).transforms == {("planner.tau_ff", "controller.tau_ff"): (-2.0, 0.0)}
+
+
+def _without_our_scheme(archive: Path, out: Path) -> Path:
+    """The archive as OSP's tools write it: its DefaultExperiment's FixedStepAlgorithm, our annotation without
+    its scheme."""
+    import re
+    import zipfile
+    with zipfile.ZipFile(archive) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                text = data.decode()
+                assert "FixedStepAlgorithm" in text
+                data = re.sub(r' scheme="[a-z_]+"', "", text, count=1).encode()
+                assert data != text.encode()
+            dst.writestr(item, data)
+    return out
+
+
+def test_an_osp_fixed_step_archive_runs_as_jacobi_unless_told_otherwise(fmu_paths, fmu_dir, tmp_path, capsys):
+    """An SSP archive with OSP's FixedStepAlgorithm and no scheme of ours runs as libcosim runs it, Jacobi, with a
+    note; our annotation's scheme wins where present; ``--scheme`` overrides both ways, for any system."""
+    import orchestrator
+    from orchestrator.common.notes import RunNote
+    from orchestrator.tools.arguments import SCHEMES as FLAG_CHOICES
+    from orchestrator.system.scenario import SCHEMES
+    assert FLAG_CHOICES == SCHEMES
+    stop = "0.05"
+    results = {}
+    for scheme in ("gauss_seidel", "jacobi"):
+        (tmp_path / f"{scheme}.toml").write_text(_toml(_star(float(stop), scheme=scheme)))
+    gauss = export_ssp(parse_scenario(_star(float(stop))), fmu_paths, tmp_path / "gauss.ssp").path
+    osp = _without_our_scheme(gauss, tmp_path / "osp.ssp")
+    runs = {"gauss": ["gauss_seidel.toml"], "jacobi": ["jacobi.toml"],
+            "jacobi->gauss": ["jacobi.toml", "--scheme", "gauss_seidel"],
+            "gauss->jacobi": ["gauss_seidel.toml", "--scheme", "jacobi"],
+            "ours.ssp": ["gauss.ssp"], "osp.ssp": ["osp.ssp"], "osp.ssp->gauss": ["osp.ssp", "--scheme", "gauss_seidel"]}
+    said = {}
+    for name, (source, *flags) in runs.items():
+        out = tmp_path / f"out-{name}"
+        assert main(["run", str(tmp_path / source), "--out", str(out), "--stop-time", stop, "--fmu-dir", fmu_dir,
+                     *flags]) == 0
+        said[name] = capsys.readouterr().err
+        results[name] = (out / "results.csv").read_bytes()
+    assert results["gauss"] != results["jacobi"]
+    for name, like in (("jacobi->gauss", "gauss"), ("gauss->jacobi", "jacobi"), ("ours.ssp", "gauss"),
+                       ("osp.ssp", "jacobi"), ("osp.ssp->gauss", "gauss")):
+        assert results[name] == results[like], name
+    assert "OSP's FixedStepAlgorithm: run as libcosim runs it, under the Jacobi scheme" in said["osp.ssp"]
+    assert "FixedStepAlgorithm" not in said["ours.ssp"]
+    # from Python the same note is a warning (RunNote), and nothing is printed
+    with pytest.warns(RunNote, match="OSP's FixedStepAlgorithm"):
+        from_python = orchestrator.run(str(osp), stop_time=float(stop), fmu_dir=fmu_dir)
+    assert "delta-cosim" not in capsys.readouterr().err
+    logged = np.genfromtxt(tmp_path / "out-osp.ssp" / "results.csv", delimiter=",", names=True, deletechars="")
+    for name in V3("plant.theta"):
+        assert np.array_equal(from_python.column(name), logged[name]), name
+
+
+def test_non_finite_is_checked():
+    with pytest.raises(ScenarioError, match=r"\[master\].non_finite = 'skip' must be one of \['stop', 'record'\]"):
+        parse_scenario(_star(1.0, non_finite="skip"))
+    assert parse_scenario(_star(1.0)).non_finite == "stop"
+    assert parse_scenario(_star(1.0, non_finite="record")).non_finite == "record"

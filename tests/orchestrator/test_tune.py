@@ -366,3 +366,17 @@ def test_a_baseline_outside_its_log_bounds_is_run_and_not_told(tmp_path, fmu_dir
                        tmp_path / "out")
     assert rows[0]["Kd[1]"] == "0.0" and rows[0]["status"] == "ok"
     assert len(rows) == 3 and all(0.1 <= float(r["Kd[2]"]) <= 50.0 for r in rows[1:])
+
+
+def test_the_scheme_given_reaches_every_trial_run(tmp_path, fmu_dir):
+    """``--scheme`` (``scheme=``) for tune: the documents the workers parse, every run of a trial, say it, whatever
+    the scenario's file says; without it, the file's scheme."""
+    from orchestrator.system.scenario import parse_scenario
+    from orchestrator.tools.tune.problem import prepare_study
+    from orchestrator.tools.tune.trial import trial_runs
+
+    for given, expected in ((None, "gauss_seidel"), ("jacobi", "jacobi")):
+        problem = prepare_study(_scenario(tmp_path, "scheme"), trials=1, stop_time=0.1, fmu_dir=fmu_dir, scheme=given)
+        assert problem.scenario.scheme == expected
+        runs = trial_runs(problem.shipped, "controller", problem.baseline_values(), ("gain",), problem.stop_time)
+        assert [parse_scenario(r["document"]).scheme for r in runs] == [expected] * len(runs)

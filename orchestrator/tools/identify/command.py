@@ -6,6 +6,8 @@ from pathlib import Path
 
 from fmus import FMU_DIR
 
+from ..arguments import add_scheme
+
 
 def add_parser(subparsers) -> None:
     """The ``identify`` command and its arguments, in ``subparsers`` (of :func:`orchestrator.cli.build_parser`)."""
@@ -32,6 +34,7 @@ def add_parser(subparsers) -> None:
                                                                      "the fit's)")
     i.add_argument("--workers", type=int, help="local workers (default: the cores)")
     i.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster (tcp://host:8786)")
+    add_scheme(i)
     i.add_argument("--out", default="out/identify", help="output folder (default out/identify)")
     i.add_argument("--fmu-dir", default=FMU_DIR, help=f"where our FMUs are built (default {FMU_DIR})")
     i.set_defaults(func=cmd_identify)
@@ -53,7 +56,7 @@ def cmd_identify(args) -> None:
     noise = parse_noise(args.noise) if args.noise else None
     problem = prepare_fit(args.log, args.scenario, plant=args.plant, plant_interface=args.plant_interface,
                           estimate=args.estimate, method=args.method, window=args.window, noise=noise,
-                          fmu_dir=args.fmu_dir)
+                          fmu_dir=args.fmu_dir, scheme=args.scheme)
     validation = prepare_validation(problem, args.validate, args.validate_scenario, args.plant, args.plant_interface,
                                     args.fmu_dir)
     out, progress = Path(args.out), FitProgress()

@@ -176,7 +176,7 @@ def _estimates(estimate) -> list:
 
 
 def prepare_fit(log, scenario=None, *, plant=None, plant_interface=None, estimate=(), method="closed_loop",
-                window=0.5, noise=None, fmu_dir="build/fmus") -> FitProblem:
+                window=0.5, noise=None, fmu_dir="build/fmus", scheme=None) -> FitProblem:
     """Check everything and build our FMUs the scenario names (see :func:`orchestrator.identify`)."""
     from ...fmi.files import read_fmu_file
     from ...system.load import load_scenario
@@ -194,7 +194,7 @@ def prepare_fit(log, scenario=None, *, plant=None, plant_interface=None, estimat
         raise ScenarioError("estimate: name at least one plant parameter to estimate (NAME=LO:HI)",
                             argument="estimate")
     path = scenario_path(scenario)
-    chosen = with_choices(load_scenario(path), None, plant, plant_interface)
+    chosen = with_choices(load_scenario(path), None, plant, plant_interface, scheme)
     source = str(path)
     if PLANT not in {s.name for s in chosen.fmus}:
         raise ScenarioError(f"{source}: no FMU instance 'plant': a fit estimates the parameters of the plant")

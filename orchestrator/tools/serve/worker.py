@@ -68,9 +68,12 @@ def spare(conn) -> None:
         request = conn.recv()
     except (EOFError, OSError):
         request = None
+    from ...common.notes import as_lines
+
     try:
         if request is not None:
-            work(request, conn, plotter)
+            with as_lines():         # its notes on its stderr, as the command line shows them
+                work(request, conn, plotter)
     finally:
         plotter.close()
     from ...common.process import leave

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from fmus import FMU_DIR
 
+from ..arguments import add_scheme
+
 
 def add_parser(subparsers) -> None:
     """The ``tune`` command and its arguments, in ``subparsers`` (of :func:`orchestrator.cli.build_parser`)."""
@@ -35,6 +37,7 @@ def add_parser(subparsers) -> None:
     t.add_argument("--trial-timeout", type=float, metavar="S",
                    help="a trial still running after S seconds is ended and infeasible (default: 20x the "
                         "baseline's wall time)")
+    add_scheme(t)
     t.add_argument("--out", default="out/tune", help="output folder (default out/tune)")
     t.add_argument("--fmu-dir", default=FMU_DIR, help=f"where our FMUs are built (default {FMU_DIR})")
     t.set_defaults(func=cmd_tune)
@@ -60,7 +63,7 @@ def cmd_tune(args) -> None:
     require_optuna()
     problem = prepare_study(args.scenario, plant=args.plant, plant_interface=args.plant_interface,
                             trials=args.trials, stop_time=args.stop_time, objective=args.objective, seed=args.seed,
-                            fmu_dir=args.fmu_dir)
+                            fmu_dir=args.fmu_dir, scheme=args.scheme)
     where = args.scheduler or f"a local cluster of {args.workers or default_workers()} workers"
     print(f"tune: {problem.trials} trials of {problem.path.name} on {where}, {problem.objective} objective over "
           f"{problem.window[0]:g}-{problem.window[1]:g} s, {len(problem.space)} gains", file=sys.stderr)

@@ -81,11 +81,12 @@ class Problem:
 
 
 def local_document(path: Path, scenario) -> dict:
-    """The scenario file as data with the choices made (the plant and its interface), FMU and input files as
-    absolute paths."""
+    """The scenario file as data with the choices made (the plant and its interface, the scheme), FMU and input
+    files as absolute paths."""
     from ..sweep.runs import file_document
 
     doc = file_document(path)
+    doc.setdefault("master", {})["scheme"] = scenario.scheme
     for spec in scenario.fmus:
         table = doc["fmus"][spec.name]
         table["fmu"] = spec.fmu if spec.fmu in BUILT_IN else str(Path(spec.fmu).resolve())
@@ -97,7 +98,7 @@ def local_document(path: Path, scenario) -> dict:
 
 
 def prepare_study(scenario=None, *, plant=None, plant_interface=None, trials=50, stop_time=None,
-                  objective="peak", seed=None, fmu_dir="build/fmus") -> Problem:
+                  objective="peak", seed=None, fmu_dir="build/fmus", scheme=None) -> Problem:
     """Check everything and build our FMUs the scenario names; see :func:`orchestrator.tune` for the
     arguments."""
     from ...fmi.files import read_fmu_file
@@ -114,7 +115,7 @@ def prepare_study(scenario=None, *, plant=None, plant_interface=None, trials=50,
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f"seed = {seed!r} must be a whole number >= 0", argument="seed")
     path = scenario_path(scenario)
-    chosen = with_choices(load_scenario(path), None, plant, plant_interface)
+    chosen = with_choices(load_scenario(path), None, plant, plant_interface, scheme)
     window = chosen.with_times(stop_time=stop_time) if stop_time is not None else chosen
     source = str(path)
     spec = TuneSpec.parse(read_toml(path, "scenario file").get("tune", {}), source)
