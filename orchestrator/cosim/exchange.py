@@ -19,7 +19,7 @@ from ..common.notes import note
 from ..fmi.base import FmuError
 from ..fmi.values import is_float
 from .schedule import Loop, Member, plan
-from .wiring import Transformed, WiredFmu
+from .wiring import Summed, Transformed, WiredFmu
 
 
 class LoopError(FmuError):
@@ -45,9 +45,11 @@ def exchange_plan(members: list):
                             {o: deps.get(o) for o in m.output_names}, m.fmu.declares_dependencies()))
         for name, source in m.sources.items():
             if isinstance(source, int):
-                sources[i, name] = position[source]
+                sources[i, name] = [position[source]]
             elif isinstance(source, Transformed):
-                sources[i, name] = position[source.position]
+                sources[i, name] = [position[source.position]]
+            elif isinstance(source, Summed):
+                sources[i, name] = [position[p] for p in source.positions]
     return plan(infos, sources)
 
 
@@ -158,6 +160,8 @@ def _write_op(m: WiredFmu, names):
             return row[s]
         if isinstance(s, Transformed):
             return s.factor * row[s.position] + s.offset
+        if isinstance(s, Summed):
+            return sum(row[p] for p in s.positions)
         return s[0].value(s[1], t)
 
     def write_transformed(row, t, k):

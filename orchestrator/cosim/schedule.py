@@ -81,8 +81,9 @@ def _vector(name: str) -> str:
 
 
 def plan(members: list, sources: dict) -> Plan:
-    """The order of a communication point. ``sources``: {(member index, input): (member index, output)} for
-    connected inputs (an input fed from a file has no entry: it is always ready)."""
+    """The order of a communication point. ``sources``: {(member index, input): [(member index, output), ...]}
+    for connected inputs, the outputs each is computed from (one, or a sum's terms; an input fed from a file has
+    no entry: it is always ready)."""
     fed = []        # per member: the outputs that depend on a fed input
     for m in members:
         ins = set(m.inputs)
@@ -130,9 +131,9 @@ def _graph(members, sources, fed):
     order = {node: n for n, node in enumerate(sorted(nodes, key=lambda x: (x[1], x[0])))}
     for i, m in enumerate(members):
         for name in m.inputs:
-            src = sources.get((i, name))
-            if src is not None and src[1] in fed_set[src[0]]:
-                edges.setdefault((1, src[0], src[1]), []).append((0, i, name))
+            for src in sources.get((i, name), ()):
+                if src[1] in fed_set[src[0]]:
+                    edges.setdefault((1, src[0], src[1]), []).append((0, i, name))
         for out in fed[i]:
             deps = m.dependencies.get(out)
             for name in m.inputs if deps is None else [x for x in m.inputs if x in deps]:

@@ -78,6 +78,14 @@ class Transformed:
     offset: float
 
 
+@dataclass(frozen=True)
+class Summed:
+    """A fed input's source that is the sum of several outputs (OSP's Sum and VectorSum functions):
+    sum of row[p] over ``positions``, in order."""
+
+    positions: tuple
+
+
 @dataclass
 class WiredFmu:
     """One FMU in the loop: its outputs' place in the row and where its fed inputs come from."""
@@ -87,8 +95,8 @@ class WiredFmu:
     offset: int                  #: position of its first output in the row
     step: float                  #: its communication step, s
     ratio: int                   #: its step in master steps
-    sources: dict                #: fed input -> row position of its source, a Transformed one, or (table, column)
-                                 #: of an input file
+    sources: dict                #: fed input -> row position of its source, a Transformed or Summed one, or
+                                 #: (table, column) of an input file
     read_all: object = None      #: set once instantiated: (t s) -> every output, each Real checked finite
     non_finite: str = "stop"     #: a NaN or infinite output: "stop" the run (FmuError) or "record" it, noted once
     noted_non_finite: bool = False   #: whether a recorded NaN or infinite output was noted
@@ -133,6 +141,8 @@ def wire(scenario: Scenario, fmus: dict, steps: dict):
     fed = {i: {y: offsets[ia] + outputs[ia].index(x) for ia, x, ib, y in links if ib == i} for i in order}
     for (ia, x, ib, y), (factor, offset) in transformed_links(scenario, fmus).items():
         fed[ib][y] = Transformed(fed[ib][y], factor, offset)
+    for ib, y, terms in summed_links(scenario, fmus):
+        fed[ib][y] = Summed(tuple(offsets[ia] + outputs[ia].index(x) for ia, x in terms))
     for spec in scenario.inputs:
         fmu = fmus[spec.fmu]
         table = read_input_file(spec.file, fmu, f"{scenario.source}: [[inputs]] {spec.file}")
@@ -159,6 +169,20 @@ def transformed_links(scenario: Scenario, fmus: dict) -> dict:
                                     f"(factor {transform[0]!r}, offset {transform[1]!r}), but {ia}.{x} -> {ib}.{y} "
                                     f"joins a {kinds[0]} to a {kinds[1]}: only Reals are transformed")
             out[ia, x, ib, y] = transform
+    return out
+
+
+def summed_links(scenario: Scenario, fmus: dict) -> list:
+    """[(ib, y, [(ia, x), ...])]: each input fed by a sum (``scenario.sums``), with its terms, which are Reals."""
+    out = []
+    for to, terms in scenario.sums.items():
+        links = scalar_links(fmus, [(a, to) for a in terms])
+        for ia, x, ib, y in links:
+            kinds = fmus[ia].kind(x), fmus[ib].kind(y)
+            if not all(is_float(k) for k in kinds):
+                raise ScenarioError(f"{scenario.source}: {to} is fed by a sum of {', '.join(terms)}, but {ia}.{x} -> "
+                                    f"{ib}.{y} joins a {kinds[0]} to a {kinds[1]}: only Reals are summed")
+        out.append((links[0][2], links[0][3], [(ia, x) for ia, x, _, _ in links]))
     return out
 
 

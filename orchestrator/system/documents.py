@@ -45,6 +45,10 @@ def scenario_document(scenario: Scenario) -> dict:
     doc = {"master": master, "fmus": fmus}
     connections = []
     for a, b in scenario.connections:
+        if b in scenario.sums:              # one connection for the sum, at its first term
+            if a == scenario.sums[b][0]:
+                connections.append({"from": list(scenario.sums[b]), "to": b})
+            continue
         item = {"from": a, "to": b}
         if (a, b) in scenario.transforms:
             item["factor"], item["offset"] = scenario.transforms[a, b]

@@ -21,6 +21,7 @@ from fmus import BUILT_IN as BUILTIN_FMUS
 from .contracts import CONTRACTS
 from ..common.errors import ScenarioError
 from .ports import parse_ports
+from .connections import check_keys, read_connections, read_pairs
 from .reading import check_numbers, parse_float, shown, toml_text
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -92,6 +93,9 @@ class Scenario:
     outputs: dict = field(default_factory=dict)     #: ``[outputs]``: ``format`` of the results file (csv, parquet)
     notes: tuple = ()                #: one-line notes on how the file was read, said before the run (str)
     non_finite: str = "stop"         #: NON_FINITE
+    sums: dict = field(default_factory=dict)
+    """{to: (from, ...)}: inputs fed by the sum of several outputs (OSP's Sum and VectorSum functions); each (from, to)
+    is also in ``connections``."""
 
     @property
     def built_in(self) -> tuple:
@@ -184,36 +188,14 @@ def _elements(value, index=()):
     return None
 
 
-def _check_keys(where, table, allowed, source):
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{source}: {where} must be a table, got {table!r}")
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise ScenarioError(f"{source}: unknown key(s) {unknown} in {where}; allowed: {sorted(allowed)}")
-
-
-def _pairs(raw, key, source):
-    if not isinstance(raw, list):
-        raise ScenarioError(f"{source}: [[{key}]] must be an array of tables")
-    out = []
-    for i, item in enumerate(raw):
-        _check_keys(f"[[{key}]] #{i + 1}", item, ("from", "to"), source)
-        for end in ("from", "to"):
-            value = item.get(end)
-            if not isinstance(value, str) or "." not in value:
-                raise ScenarioError(f"{source}: [[{key}]] #{i + 1}: '{end}' = {value!r} must be 'instance.variable'")
-        out.append((item["from"], item["to"]))
-    return tuple(out)
-
-
 def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed TOML document and build a :class:`Scenario`."""
-    _check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs", "tune",
+    check_keys("the top level", data, ("master", "fmus", "connections", "initial", "metrics", "inputs", "tune",
                                         "outputs"), source)
     if not isinstance(data.get("tune", {}), dict):     # read by delta-cosim tune only; every other command ignores it
         raise ScenarioError(f"{source}: [tune] must be a table, got {shown(data['tune'])}")
     master = data.get("master", {})
-    _check_keys("[master]", master, ("start_time", "stop_time", "step_size", "loop_tolerance", "loop_iterations",
+    check_keys("[master]", master, ("start_time", "stop_time", "step_size", "loop_tolerance", "loop_iterations",
                                       "scheme", "non_finite"), source)
     start = master.get("start_time", 0.0)
     if isinstance(start, bool) or not isinstance(start, (int, float)) or not math.isfinite(start):
@@ -229,7 +211,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
         raise ScenarioError(f"{source}: [fmus] must list at least one FMU instance")
     specs = []
     for name, table in fmus_raw.items():
-        _check_keys(f"[fmus.{name}]", table, ("fmu", "parameters", "step_size_parameter", "contract", "step_size",
+        check_keys(f"[fmus.{name}]", table, ("fmu", "parameters", "step_size_parameter", "contract", "step_size",
                                               "ports", "interface", "tolerance", "built_in"), source)
         fmu = table.get("fmu")
         if not isinstance(fmu, str) or not fmu:
@@ -274,8 +256,8 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
                                 f"({', '.join(BUILTIN_FMUS)}) the file given by fmu is a copy of")
         specs.append(FmuSpec(name, fmu, dict(params), ssp, contract, own_step, ports, interface, tolerance,
                              built_in))
-    connections, transforms = _connections(data.get("connections", []), source)
-    initial = _pairs(data.get("initial", []), "initial", source)
+    connections, transforms, sums = read_connections(data.get("connections", []), source)
+    initial = read_pairs(data.get("initial", []), "initial", source)
     names = {s.name for s in specs}
     for key, pairs in (("connections", connections), ("initial", initial)):
         for a, b in pairs:
@@ -284,7 +266,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
                     raise ScenarioError(f"{source}: [[{key}]] refers to {end!r}, but no FMU instance "
                                         f"{end.split('.', 1)[0]!r} is declared in [fmus]")
     metrics = data.get("metrics", {})
-    _check_keys("[metrics]", metrics, ("reference", "measured", "torque", "reference_acceleration",
+    check_keys("[metrics]", metrics, ("reference", "measured", "torque", "reference_acceleration",
                                        "reference_position", "position", "plan_duration", "time_scale"), source)
     tolerance = master.get("loop_tolerance")
     if tolerance is not None:
@@ -301,7 +283,7 @@ def parse_scenario(data: dict, source: str = "<built-in>", base_dir: Path | None
     inputs = _inputs(data.get("inputs", []), names, source, base_dir)
     return Scenario(tuple(specs), connections, initial, float(start), stop, step, copy.deepcopy(metrics), source,
                     tolerance, iterations, inputs, scheme, transforms, _outputs(data.get("outputs", {}), source),
-                    non_finite=non_finite)
+                    non_finite=non_finite, sums=sums)
 
 
 OUTPUT_FORMATS = ("csv", "parquet")
@@ -312,32 +294,11 @@ def _outputs(raw, source) -> dict:
     """The ``[outputs]`` table: ``format`` ("csv", the default, or "parquet")."""
     if not isinstance(raw, dict):
         raise ScenarioError(f"{source}: [outputs] must be a table, got {shown(raw)}")
-    _check_keys("[outputs]", raw, ("format",), source)
+    check_keys("[outputs]", raw, ("format",), source)
     fmt = raw.get("format", "csv")
     if fmt not in OUTPUT_FORMATS:
         raise ScenarioError(f"{source}: [outputs].format = {shown(fmt)} must be one of {list(OUTPUT_FORMATS)}")
     return dict(raw)
-
-
-def _connections(raw, source) -> tuple:
-    """(pairs, {(from, to): (factor, offset)}) of ``[[connections]]``: from, to and an optional linear
-    transformation, to = factor * from + offset (``factor`` default 1, ``offset`` default 0; Reals only)."""
-    if not isinstance(raw, list):
-        raise ScenarioError(f"{source}: [[connections]] must be an array of tables")
-    plain, transforms = [], {}
-    for i, item in enumerate(raw):
-        _check_keys(f"[[connections]] #{i + 1}", item, ("from", "to", "factor", "offset"), source)
-        plain.append({k: v for k, v in item.items() if k in ("from", "to")})
-        values = []
-        for key, default in (("factor", 1.0), ("offset", 0.0)):
-            value = item.get(key, default)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ScenarioError(f"{source}: [[connections]] #{i + 1}: {key} = {value!r} must be a finite number")
-            values.append(float(value))
-        if values != [1.0, 0.0]:
-            transforms[item.get("from"), item.get("to")] = tuple(values)
-    pairs = _pairs(plain, "connections", source)
-    return pairs, transforms
 
 
 def _inputs(raw, names, source, base_dir) -> tuple:
@@ -347,7 +308,7 @@ def _inputs(raw, names, source, base_dir) -> tuple:
     out = []
     for i, item in enumerate(raw):
         where = f"{source}: [[inputs]] #{i + 1}"
-        _check_keys(f"[[inputs]] #{i + 1}", item, ("file", "fmu"), source)
+        check_keys(f"[[inputs]] #{i + 1}", item, ("file", "fmu"), source)
         file, fmu = item.get("file"), item.get("fmu")
         if not isinstance(file, str) or not file:
             raise ScenarioError(f"{where}: file = {file!r} must be the path of a CSV file")

@@ -97,6 +97,10 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
     """Write ``scenario`` as an SSP 1.0 archive at ``out`` (a ``.ssp`` file). ``fmu_paths`` maps built-in
     FMU names to files. Raises ScenarioError naming what cannot be exported."""
     out = Path(out)
+    if scenario.sums:
+        to, terms = next(iter(scenario.sums.items()))
+        raise ScenarioError(f"{scenario.source}: {to} is fed the sum of {', '.join(terms)}; SSP 1.0 connections "
+                            f"join one output to one input, and have no sum")
     if out.suffix != ".ssp":
         raise ScenarioError(f"out {out}: the archive's name must end in .ssp (libcosim tells an archive from "
                             f"a folder by it)", argument="out")
