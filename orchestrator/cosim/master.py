@@ -43,7 +43,9 @@ comes from) is :mod:`orchestrator.cosim.wiring`; instantiating, parameters and l
 from __future__ import annotations
 
 import contextlib
+import math
 import time as _time
+from itertools import chain, repeat
 
 import numpy as np
 
@@ -53,7 +55,8 @@ from ..fmi.base import FmuError
 from ..fmi.factory import open_fmu
 from ..system.contracts import ContractError
 from ..system.ports import resolve
-from ..system.scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario
+from ..system.scenario import LOOP_ITERATIONS, LOOP_TOLERANCE, Scenario, ScenarioError
+from .ecco import Ecco
 from .exchange import LoopError, compile_ops, every_step, exchange_plan, fill_row, jacobi_ops
 from .initialise import calculated_parameters, initialise
 from .recording import MemoryObserver, Recorder, Results
@@ -131,8 +134,18 @@ def _apply(changes, fmus, t, steer) -> None:
         steer.applied(t, name, old, value)
 
 
+def _fixed_points(t0: float, h: float, n: int):
+    """(k, t = t0 + k h in s, whether it is the last point) of a fixed-step run's n + 1 points."""
+    return zip(range(n + 1), map(t0.__add__, map(h.__mul__, range(n + 1))), chain(repeat(False, n), (True,)))
+
+
 def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report, steer) -> Results:
-    h, t0, n = scenario.step_size, scenario.start_time, scenario.steps
+    h, t0 = scenario.step_size, scenario.start_time
+    # ecco: the most steps it can take (its smallest step every time), which the observers lay out their rows for
+    n = scenario.steps if scenario.ecco is None else math.ceil((scenario.stop_time - t0) / scenario.ecco.min_step_size) + 2
+    if scenario.ecco is not None and pacer is not None:
+        raise ScenarioError(f"{scenario.source}: the ecco algorithm varies its steps; a run paced in real time "
+                            f"needs fixed ones")
     memory = MemoryObserver() if observers is None else None
     recorder = Recorder([memory] if memory is not None else observers, guard=holder.deferred)
     with contextlib.ExitStack() as stack:
@@ -149,7 +162,8 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             fmus[spec.name] = fmu
         steps = fmu_steps(scenario, fmus)
         members, initial, names = wire(scenario, fmus, steps)
-        jacobi = scenario.scheme == "jacobi"
+        jacobi = scenario.scheme == "jacobi" or scenario.ecco is not None     # ecco is Jacobi
+        ecco = None if scenario.ecco is None else Ecco(scenario.ecco, scenario.bonds, fmus, t0, scenario.stop_time)
         schedule = None if jacobi else exchange_plan(members)
         recorder.check(names, scenario.source)
         kinds = [m.fmu.kind(v) for m in members for v in m.output_names]
@@ -164,12 +178,15 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             unused = [key for key in ("loop_tolerance", "loop_iterations") if getattr(scenario, key) is not None]
             if jacobi and unused:
                 report(f"scheme = 'jacobi': {' and '.join(unused)} ignored (no algebraic loop is iterated)")
+            if ecco is not None and scenario.scheme != "jacobi":
+                report(f"scheme = {scenario.scheme!r} not used: the ecco algorithm steps every FMU on the outputs of "
+                       f"the last communication point (Jacobi), as libcosim does")
 
         def results(complete: bool, message: str = "") -> Results:
             time, data = memory.arrays() if memory is not None else (np.zeros(0), np.zeros((0, len(names))))
             last = recorder.last_time if recorder.last_time is not None else float("nan")
             return Results(names, time, data, complete, message, clock() - wall0, h, recorder.rows_seen, last,
-                           dict(steps), calculated, stopped[0], loops)
+                           dict(steps), calculated, stopped[0], loops, None if ecco is None else ecco.report())
 
         try:
             initialise(scenario, fmus, members, initial, steps)
@@ -200,10 +217,13 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
         complete = False
         calls, add = every_step(ops), recorder.add
         steppers = [(m.fmu.do_step, m.step, m.ratio) for m in members]   # ratio 1: no k % ratio test
+        points = _fixed_points(t0, h, n)
+        if ecco is not None:
+            steppers, points = ecco.steppers(members), ecco.points()
+            progress = None if progress is None else ecco.progress(progress)
         try:
             try:
-                for k in range(n + 1):
-                    t = t0 + k * h
+                for k, t, final in points:
                     if pacer is not None:
                         pacer(k)
                     if steer is not None:
@@ -214,7 +234,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
                     for op in calls:
                         op(row, t, k)
                     add(k, t, row)
-                    if k < n:
+                    if not final:
                         for do_step, step, ratio in steppers:
                             if ratio == 1 or k % ratio == 0:
                                 do_step(t, step)
@@ -226,6 +246,10 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
                 fill_row(members, row, stop.time)
                 recorder.add(k + 1, stop.time, row)
             complete = True
+            if ecco is not None and report is not None and stopped[0] is None:
+                report(f"ecco: the run ended at t = {t!r} s, its first communication point past the stop time "
+                       f"{scenario.stop_time!r} s or less than 1 % of a step short of it (the last step is not "
+                       f"clipped, as in libcosim)")
         except FmuError as exc:
             holder.hold()
             recorder.finish(False)

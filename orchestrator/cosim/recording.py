@@ -157,6 +157,7 @@ class Results:
     calculated: dict = field(default_factory=dict)    #: calculated parameters after initialisation, by name
     stopped_by: dict = None                        #: {"fmu", "time" (s)} when an FMU ended the run, else None
     loops: list = field(default_factory=list)      #: the algebraic loops solved, described
+    adaptive: dict = None                          #: an ecco run's steps and bonds (orchestrator.cosim.ecco), else None
 
     def column(self, name: str) -> np.ndarray:
         try:

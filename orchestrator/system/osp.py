@@ -1,4 +1,5 @@
-"""OSP system structures in: ``delta-cosim run DIR/OspSystemStructure.xml`` (or ``DIR``), :func:`read_osp`.
+"""OSP system structures in: ``delta-cosim run DIR/OspSystemStructure.xml`` (or ``DIR``, or any file whose root is
+``<OspSystemStructure>``), :func:`read_osp`.
 
 The file is read as libcosim's ``from_osp_config_file`` reads it (namespace :data:`OSP_NS`,
 libcosim's ``osp_config_parser.cpp``):
@@ -6,22 +7,27 @@ libcosim's ``osp_config_parser.cpp``):
 * ``<Simulators>``: each ``<Simulator name source stepSize>`` is an FMU instance; ``source`` is a
   path relative to the file's folder, or a ``file:///`` URI; ``stepSize`` its own step (without
   it: the base step, or the step a fixed-step FMU declares); ``<InitialValues>`` set its
-  variables (``<Real|Integer|Boolean|String value>``) before it leaves initialisation;
+  variables (``<Real|Integer|Boolean|String value>``, a Boolean ``true``/``false`` or ``1``/``0``) before it
+  leaves initialisation; its variable groups come from its ``<model>_OspModelDescription.xml``
+  (:mod:`orchestrator.system.osp_groups`);
 * ``<Connections>``: a ``<VariableConnection>`` joins two variables, output to input whichever
-  comes first (libcosim looks at the causality of the first); a ``<LinearTransformation>`` of
-  ``<Functions>``, with one ``<SignalConnection>`` from a variable to its ``in`` and one from its
-  ``out`` to a variable, is a connection with that transformation (out = factor * in + offset),
-  computed at the same communication point, as libcosim computes its functions;
+  comes first (libcosim looks at the causality of the first); a ``<VariableGroupConnection>`` joins two
+  groups element by element; ``<SignalConnection>`` and ``<SignalGroupConnection>`` wire the functions of
+  ``<Functions>`` (LinearTransformation, Sum, VectorSum: :mod:`orchestrator.system.osp_functions`);
+* **power bonds**: ``powerBond="NAME"`` on exactly two ``<VariableConnection>``s, each ``<Variable>`` saying its
+  role with ``causality="input|output"`` (read from the structure, not the FMU, as libcosim does): the first
+  connection's input and the second's output are one side (a), the second's input and the first's output the
+  other (b) (``Scenario.bonds``);
 * ``<StartTime>`` (default 0), ``<EndTime>`` (the stop time; a ``stop_time`` given replaces it, and is
   needed without it), ``<BaseStepSize>`` (else the smallest ``stepSize``, else libcosim's
-  default of 0.1 s), ``<Algorithm>`` ``fixedStep``.
+  default of 0.1 s), ``<Algorithm>`` ``fixedStep`` or ``ecco`` in any letter case, with ``<EccoConfiguration>``
+  (:mod:`orchestrator.system.ecco_settings`) for ecco, which needs a power bond.
 
-An OSP structure runs with ``scheme = "jacobi"``, as libcosim's fixed-step algorithm does.
+An OSP structure runs with ``scheme = "jacobi"``, as libcosim's algorithms do.
 Refused, naming the file, the element and its line (:class:`~orchestrator.common.errors.ScenarioError`,
-exit 2): the ``ecco`` algorithm and its ``<EccoConfiguration>``, a ``<VariableGroupConnection>``
-or ``<SignalGroupConnection>`` (they need the FMUs' OspModelDescription.xml), the ``Sum`` and
-``VectorSum`` functions, a ``<SignalConnection>`` that is not one end of a linear
-transformation, a source that is not a local file, an element it does not know.
+exit 2): a bond that is not a pair, a power bond on a group connection (libcosim cannot run one either),
+groups of mismatched size, a function signal left unconnected, a ``VectorLinearTransformation``, a source that
+is not a local file, an element it does not know.
 """
 from __future__ import annotations
 
@@ -31,6 +37,9 @@ from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 from ..common.errors import ScenarioError
+from .ecco_settings import read_ecco
+from .osp_functions import Signals, read_functions
+from .osp_groups import find_group, model_groups, paired_variables
 from .scenario import FmuSpec, Scenario, check_times
 
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
@@ -40,7 +49,6 @@ DEFAULT_BASE_STEP = 0.1
 _TOP = ("StartTime", "EndTime", "BaseStepSize", "Algorithm", "Simulators", "Functions", "Connections",
         "EccoConfiguration")
 _TYPES = ("Real", "Integer", "Boolean", "String")
-_GROUPS = "it connects variable groups, which need the FMUs' OspModelDescription.xml; delta-cosim does not read those"
 
 
 def _tag(el) -> str:
@@ -77,22 +85,26 @@ def read_osp(path, stop_time=None) -> Scenario:
         if name not in _TOP or not el.tag.startswith(f"{{{OSP_NS}}}"):
             raise ScenarioError(f"{where(el)}: an element delta-cosim does not know (an OSP system structure has "
                                 f"{', '.join(_TOP)})")
-        if name == "EccoConfiguration":
-            raise ScenarioError(f"{where(el)}: the ecco algorithm's configuration; delta-cosim runs fixedStep only")
         top[name] = el
-    if "Algorithm" in top:
-        algorithm = (top["Algorithm"].text or "").strip()
-        if algorithm.lower() == "ecco":
-            raise ScenarioError(f"{where(top['Algorithm'])} {algorithm}: the ecco algorithm (energy-conservation "
-                                f"based adaptive steps) is not run here; delta-cosim runs fixedStep")
-        if algorithm.lower() != "fixedstep":
-            raise ScenarioError(f"{where(top['Algorithm'])} {algorithm!r}: an algorithm delta-cosim does not know "
-                                f"(libcosim's are fixedStep and ecco)")
+    algorithm = (top["Algorithm"].text or "").strip() if "Algorithm" in top else "fixedStep"
+    if algorithm.lower() not in ("fixedstep", "ecco"):
+        raise ScenarioError(f"{where(top['Algorithm'])} {algorithm!r}: an algorithm delta-cosim does not know "
+                            f"(libcosim's are fixedStep and ecco)")
+    ecco, notes = None, ()
+    if algorithm.lower() == "ecco":
+        if "EccoConfiguration" not in top:
+            raise ScenarioError(f"{where(top['Algorithm'])} ecco: the ecco algorithm needs its <EccoConfiguration>")
+        ecco = read_ecco(top["EccoConfiguration"], where, _number, _tag)
+    elif "EccoConfiguration" in top:
+        notes = (f"{where(top['EccoConfiguration'])}: ignored, the algorithm is {algorithm}",)
     if "Simulators" not in top:
         raise ScenarioError(f"{file}: no <Simulators>")
-    specs, fmus = _simulators(top["Simulators"], file, where)
-    functions = _functions(top.get("Functions"), where)
-    pairs, transforms = _connections(top.get("Connections"), fmus, functions, where, file)
+    specs, fmus, groups = _simulators(top["Simulators"], file, where)
+    functions = read_functions(top.get("Functions"), where, _number, _tag)
+    pairs, transforms, sums, bonds = _connections(top.get("Connections"), fmus, groups, functions, where, file)
+    if ecco is not None and not bonds:
+        raise ScenarioError(f"{where(top['Algorithm'])} ecco: the ecco algorithm needs a power bond (powerBond on "
+                            f"two <VariableConnection>s); this structure has none")
     start = _seconds(top, "StartTime", 0.0, where)
     stop = stop_time if stop_time is not None else _seconds(top, "EndTime", None, where)
     if stop is None:
@@ -101,10 +113,15 @@ def read_osp(path, stop_time=None) -> Scenario:
     if step is None:
         own = [s.step_size for s in specs if s.step_size is not None]
         step = min(own) if own else DEFAULT_BASE_STEP
-    check_times(start, float(stop), step, str(file))
-    specs, notes = _decimated(specs, step, file)
+    if ecco is not None:        # every simulator steps with ecco's step; the base step only lays out the grid check
+        specs, step = [replace(s, step_size=None) for s in specs], ecco.step_size
+        check_times(start, float(stop), (float(stop) - start), str(file))
+    else:
+        check_times(start, float(stop), step, str(file))
+        specs, rounded = _decimated(specs, step, file)
+        notes += rounded
     return Scenario(tuple(specs), tuple(pairs), (), start, float(stop), step, {}, str(file), None, None, (),
-                    "jacobi", transforms, notes=notes)
+                    "jacobi", transforms, notes=notes, sums=sums, bonds=bonds, ecco=ecco)
 
 
 def _decimated(specs, base: float, file: Path) -> tuple:
@@ -162,11 +179,11 @@ def _source(el, file: Path, where) -> Path:
 
 
 def _simulators(simulators, file: Path, where) -> tuple:
-    """([FmuSpec], {name: model description}) of ``<Simulators>``."""
+    """([FmuSpec], {name: model description}, {name: its variable groups}) of ``<Simulators>``."""
     from ..common.errors import FmuFileError
     from ..fmi.files import read_fmu_file
 
-    specs, fmus = [], {}
+    specs, fmus, groups = [], {}, {}
     for el in _elements(simulators):
         if _tag(el) != "Simulator":
             raise ScenarioError(f"{where(el)} in <Simulators>: an element delta-cosim does not know")
@@ -196,10 +213,11 @@ def _simulators(simulators, file: Path, where) -> tuple:
                                         f"{name!r} has no such variable")
                 values[variable] = _value(_tag(typed[0]), typed[0].get("value"), where(typed[0]))
         fmus[name] = md
+        groups[name] = model_groups(path, md.modelName, file)[0]
         specs.append(FmuSpec(name, str(path), values, step_size=step, interface="co_simulation"))
     if not specs:
         raise ScenarioError(f"{where(simulators)}: no <Simulator>")
-    return specs, fmus
+    return specs, fmus, groups
 
 
 def _value(kind: str, text, where: str):
@@ -215,24 +233,6 @@ def _value(kind: str, text, where: str):
         raise ScenarioError(f"{where} value = {text!r} is not a {kind}") from None
 
 
-def _functions(functions, where) -> dict:
-    """{name: (factor, offset)} of the ``<LinearTransformation>`` functions (the others are refused)."""
-    out = {}
-    if functions is None:
-        return out
-    for el in _elements(functions):
-        name = _tag(el)
-        if name in ("Sum", "VectorSum"):
-            raise ScenarioError(f"{where(el)} name = {el.get('name')!r}: a {name} function, which delta-cosim "
-                                f"does not compute (it applies LinearTransformation functions)")
-        if name != "LinearTransformation":
-            raise ScenarioError(f"{where(el)} in <Functions>: a function delta-cosim does not know")
-        factor = _number(el.get("factor", "1.0"), f"{where(el)} factor")
-        offset = _number(el.get("offset", "0.0"), f"{where(el)} offset")
-        out[el.get("name")] = (factor, offset)
-    return out
-
-
 def _endpoint(el, fmus: dict, where) -> tuple:
     simulator, name = el.get("simulator"), el.get("name")
     md = fmus.get(simulator)
@@ -244,60 +244,123 @@ def _endpoint(el, fmus: dict, where) -> tuple:
     return simulator, name, var.causality
 
 
-def _connections(connections, fmus: dict, functions: dict, where, file: Path) -> tuple:
-    """([(from, to)], {(from, to): (factor, offset)}) of ``<Connections>``."""
-    pairs, transforms, fed, signals = [], {}, {}, {}
-    if connections is None:
-        return pairs, transforms
+def _directed(a: tuple, b: tuple, where: str) -> tuple:
+    """(output end, input end) of two (simulator, variable, causality): the first's causality decides, as in
+    libcosim; an output to an input, or ScenarioError."""
+    if a[2] not in ("output", "calculatedParameter"):
+        a, b = b, a
+    if a[2] != "output" or b[2] != "input":
+        raise ScenarioError(f"{where} joins {a[0]}.{a[1]} ({a[2]}) and {b[0]}.{b[1]} ({b[2]}): the master "
+                            f"connects an output to an input")
+    return f"{a[0]}.{a[1]}", f"{b[0]}.{b[1]}"
 
-    def add(a, b, el, transform=None):
+
+def _two(el, kind: str, where) -> list:
+    ends = [c for c in _elements(el) if _tag(c) == kind]
+    if len(ends) != 2 or len(_elements(el)) != 2:
+        raise ScenarioError(f"{where(el)} must hold two <{kind} simulator=... name=...>")
+    return ends
+
+
+def _bond_roles(el, ends, where) -> dict:
+    """{"input": "sim.var", "output": "sim.var"} of a power-bond connection, from its Variables' causality."""
+    roles = {}
+    for end in ends:
+        role = end.get("causality")
+        if role not in ("input", "output") or role in roles:
+            raise ScenarioError(f"{where(end)} causality = {role!r}: each <Variable> of a power bond says its role, "
+                                f"one input and one output (libcosim reads it from the structure)")
+        roles[role] = f"{end.get('simulator')}.{end.get('name')}"
+    return roles
+
+
+def _connections(connections, fmus: dict, groups: dict, functions: dict, where, file: Path) -> tuple:
+    """([(from, to)], {(from, to): (factor, offset)}, {to: (from, ...)}, {bond: (input_a, output_a, input_b,
+    output_b)}) of ``<Connections>`` (the module docstring)."""
+    pairs, fed, signals, bonded = [], {}, Signals(functions), {}
+    if connections is None:
+        return pairs, {}, {}, {}
+
+    def add(a, b, el):
         if b in fed:
             raise ScenarioError(f"{where(el)}: {b} is fed twice (also from {fed[b]})")
         fed[b] = a
         pairs.append((a, b))
-        if transform is not None and transform != (1.0, 0.0):
-            transforms[a, b] = transform
+
+    def group(el):
+        simulator = el.get("simulator")
+        if simulator not in groups:
+            raise ScenarioError(f"{where(el)} simulator = {simulator!r} is no simulator of <Simulators>")
+        return simulator, find_group(groups[simulator], el.get("name"), f"{where(el)} of simulator {simulator!r}")
 
     for el in _elements(connections):
         name = _tag(el)
-        if name in ("VariableGroupConnection", "SignalGroupConnection"):
-            raise ScenarioError(f"{where(el)}: {_GROUPS}")
         if name == "VariableConnection":
-            ends = [c for c in _elements(el) if _tag(c) == "Variable"]
-            if len(ends) != 2 or len(_elements(el)) != 2:
-                raise ScenarioError(f"{where(el)} must hold two <Variable simulator=... name=...>")
-            (sa, va, ca), (sb, vb, cb) = (_endpoint(e, fmus, where) for e in ends)
-            if ca not in ("output", "calculatedParameter"):      # as libcosim: the first's causality decides
-                (sa, va, ca), (sb, vb, cb) = (sb, vb, cb), (sa, va, ca)
-            if ca != "output" or cb != "input":
-                raise ScenarioError(f"{where(el)} joins {sa}.{va} ({ca}) and {sb}.{vb} ({cb}): the master "
-                                    f"connects an output to an input")
-            add(f"{sa}.{va}", f"{sb}.{vb}", el)
-        elif name == "SignalConnection":
-            parts = {_tag(c): c for c in _elements(el)}
-            if set(parts) != {"Variable", "Signal"}:
-                raise ScenarioError(f"{where(el)} must hold one <Variable> and one <Signal>")
-            function, signal = parts["Signal"].get("function"), parts["Signal"].get("name")
-            if function not in functions or signal not in ("in", "out"):
-                raise ScenarioError(f"{where(el)}: signal {function}:{signal} is no end (in, out) of a "
-                                    f"LinearTransformation in <Functions>; delta-cosim reads signal connections "
-                                    f"to those only")
-            if (function, signal) in signals:
-                raise ScenarioError(f"{where(el)}: a second connection to {function}:{signal} (libcosim connects "
-                                    f"the first only)")
-            simulator, variable, causality = _endpoint(parts["Variable"], fmus, where)
-            want = "output" if signal == "in" else "input"
-            if causality != want:
-                raise ScenarioError(f"{where(el)}: {function}:{signal} needs an {want}, but {simulator}.{variable} "
-                                    f"is an {causality}")
-            signals[function, signal] = (f"{simulator}.{variable}", el)
+            ends = _two(el, "Variable", where)
+            add(*_directed(*(_endpoint(e, fmus, where) for e in ends), where(el)), el)
+            if el.get("powerBond"):
+                bonded.setdefault(el.get("powerBond"), []).append(_bond_roles(el, ends, where))
+        elif name == "VariableGroupConnection":
+            if el.get("powerBond"):
+                raise ScenarioError(f"{where(el)} powerBond = {el.get('powerBond')!r}: a power bond on a group "
+                                    f"connection has no causality to say its roles (libcosim fails on one too); "
+                                    f"put it on two <VariableConnection>s")
+            (sa, ga), (sb, gb) = (group(e) for e in _two(el, "VariableGroup", where))
+            for x, y in paired_variables(ga, gb, where(el)):
+                ends = [(sa, x, _endpoint_causality(fmus, sa, x, el, where)),
+                        (sb, y, _endpoint_causality(fmus, sb, y, el, where))]
+                add(*_directed(*ends, where(el)), el)
+        elif name in ("SignalConnection", "SignalGroupConnection"):
+            _signal_connection(el, name, signals, fmus, group, where)
         else:
             raise ScenarioError(f"{where(el)} in <Connections>: an element delta-cosim does not know")
-    for function, transform in functions.items():
-        ends = [signals.get((function, s)) for s in ("in", "out")]
-        if None in ends:
-            missing = "in" if ends[0] is None else "out"
-            raise ScenarioError(f"{file}: the LinearTransformation {function!r} has no <SignalConnection> to its "
-                                f"{missing!r} signal")
-        add(ends[0][0], ends[1][0], ends[1][1], transform)
-    return pairs, transforms
+    made, transforms, sums = signals.wiring(file)
+    for a, b in made:
+        if b in fed:
+            raise ScenarioError(f"{file}: {b} is fed twice (from {fed[b]} and, through a function, from {a})")
+    pairs += made
+    return pairs, transforms, sums, _bonds(bonded, file)
+
+
+def _endpoint_causality(fmus, simulator, variable, el, where) -> str:
+    var = next((v for v in fmus[simulator].modelVariables if v.name == variable), None)
+    if var is None:
+        raise ScenarioError(f"{where(el)}: the group's variable {variable!r} is no variable of simulator {simulator!r}")
+    return var.causality
+
+
+def _signal_connection(el, name, signals, fmus, group, where) -> None:
+    """One ``<SignalConnection>`` (a variable and a signal) or ``<SignalGroupConnection>`` (a variable group and a
+    signal group, element by element) into ``signals``."""
+    single = name == "SignalConnection"
+    parts = {_tag(c): c for c in _elements(el)}
+    want = {"Variable", "Signal"} if single else {"VariableGroup", "SignalGroup"}
+    if set(parts) != want or len(_elements(el)) != 2:
+        raise ScenarioError(f"{where(el)} must hold one <{'> and one <'.join(sorted(want))}>")
+    sig = parts["Signal" if single else "SignalGroup"]
+    function = sig.get("function")
+    if single:
+        simulator, variable, causality = _endpoint(parts["Variable"], fmus, where)
+        signals.connect(function, sig.get("name"), f"{simulator}.{variable}", causality, where(el))
+        return
+    names = signals.group(function, sig.get("name"), where(el))
+    simulator, g = group(parts["VariableGroup"])
+    if len(g.variables) < len(names):
+        raise ScenarioError(f"{where(el)}: group {g.name!r} of simulator {simulator!r} holds {len(g.variables)} "
+                            f"variables, {function}:{sig.get('name')} needs {len(names)}")
+    for signal, variable in zip(names, g.variables):
+        signals.connect(function, signal, f"{simulator}.{variable}",
+                        _endpoint_causality(fmus, simulator, variable, el, where), where(el))
+
+
+def _bonds(bonded: dict, file: Path) -> dict:
+    """{bond: (input_a, output_a, input_b, output_b)}: the first connection's input and the second's output are
+    side a, the second's input and the first's output side b (libcosim's osp_config_parser)."""
+    out = {}
+    for name, roles in bonded.items():
+        if len(roles) != 2:
+            raise ScenarioError(f"{file}: power bond {name!r} is on {len(roles)} connection(s); a bond is a pair of "
+                                f"connections")
+        first, second = roles
+        out[name] = (first["input"], second["output"], second["input"], first["output"])
+    return out

@@ -96,6 +96,10 @@ class Scenario:
     sums: dict = field(default_factory=dict)
     """{to: (from, ...)}: inputs fed by the sum of several outputs (OSP's Sum and VectorSum functions); each (from, to)
     is also in ``connections``."""
+    bonds: dict = field(default_factory=dict)
+    """{name: (input_a, output_a, input_b, output_b)}: OSP power bonds, "instance.variable" each; the bond's residual
+    power is |input_a * output_a - input_b * output_b| (libcosim's ecco_algorithm)."""
+    ecco: object = None              #: EccoSettings: OSP's ecco algorithm (adaptive steps), else None: fixed step
 
     @property
     def built_in(self) -> tuple:

@@ -23,6 +23,9 @@ def output_every(scenario, output_interval) -> int:
 
     if output_interval is None:
         return 1
+    if scenario.ecco is not None:
+        raise ScenarioError(f"output_interval {output_interval!r} s: the ecco algorithm varies its steps, so a run "
+                            f"under it writes every point", argument="output_interval")
     every = whole_steps(output_interval, scenario.step_size)
     if not every:
         raise ScenarioError(f"output_interval {output_interval!r} s must be a positive whole multiple of the "
@@ -81,9 +84,12 @@ def recording_observers(scenario, csv_path: Path, every: int = 1):
 
 def run_summary(metrics, results, pacer=None) -> dict:
     """What metrics.json holds: the metrics observer's result for the finished run (``results``, the master's
-    Results), which FMU ended it (``stopped_by``) and, for a paced run, the pacer's report (``realtime``)."""
+    Results), which FMU ended it (``stopped_by``), an ecco run's steps and bonds (``ecco``) and, for a paced run,
+    the pacer's report (``realtime``)."""
     summary = metrics.result(results.wall_time_s, results.calculated)
     summary["stopped_by"] = results.stopped_by
+    if results.adaptive is not None:
+        summary["ecco"] = results.adaptive
     if pacer is not None:
         summary["realtime"] = pacer.report()
     return summary
@@ -213,8 +219,12 @@ def summary(metrics: dict, out_dir: Path, results_name: str = "results.csv") -> 
     own = {f"{step * 1e3:g} ms" for step in metrics.get("fmu_steps_s", {}).values()}
     rates = "" if len(own) <= 1 else " (" + ", ".join(f"{name} {step * 1e3:g} ms" for name, step in
                                                      metrics["fmu_steps_s"].items()) + ")"
-    lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {metrics['step_size_s'] * 1e3:g} ms"
-             f"{rates} in {metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
+    steps = f"{metrics['step_size_s'] * 1e3:g} ms{rates}"
+    if metrics.get("ecco"):
+        e = metrics["ecco"]
+        steps = f"{e['min_step_size_s'] * 1e3:g} to {e['max_step_size_s'] * 1e3:g} ms (ecco)"
+    lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {steps} in {metrics['wall_time_s']:.2f} s "
+             f"(real-time factor {metrics['real_time_factor']:.2f})"]
     if "peak_tracking_error_rad" not in metrics:      # a run without [metrics]: it only recorded
         lines.append(f"written to {out_dir}/ ({results_name}, metrics.json, outputs.png)")
         return "\n".join(lines)

@@ -106,20 +106,23 @@ def test_the_star_as_an_osp_structure_runs_here_as_in_libcosim(fmu_paths, tmp_pa
 
 
 @pytest.mark.parametrize("edit, named", [
-    ({"algorithm": "ecco"}, r"line \d+: <Algorithm> ecco: the ecco algorithm"),
+    ({"algorithm": "ecco"}, r"line \d+: <Algorithm> ecco: the ecco algorithm needs its <EccoConfiguration>"),
+    ({"algorithm": "ECCO", "top": "<EccoConfiguration><SafetyFactor>0.9</SafetyFactor></EccoConfiguration>"},
+     r"<EccoConfiguration>: StepSize, MinimumStepSize, .*AbsoluteTolerance missing"),
     ({"algorithm": "variableStep"}, r"<Algorithm> 'variableStep': an algorithm delta-cosim does not know"),
-    ({"top": "<EccoConfiguration/>"}, r"<EccoConfiguration>: the ecco algorithm's configuration"),
     ({"connections": '<VariableGroupConnection><VariableGroup simulator="plant" name="angles"/>'
                      '<VariableGroup simulator="controller" name="angles"/></VariableGroupConnection>'},
-     r"<VariableGroupConnection>: it connects variable groups, which need the FMUs' OspModelDescription"),
+     r"<VariableGroup> of simulator 'plant': no variable group 'angles' \(groups: none\)"),
     ({"connections": '<SignalGroupConnection><SignalGroup function="s" name="in"/>'
                      '<VariableGroup simulator="plant" name="angles"/></SignalGroupConnection>'},
-     r"<SignalGroupConnection>: it connects variable groups"),
+     r"<SignalGroupConnection>: s:in is no signal group of a VectorSum"),
     ({"functions": '<LinearTransformation name="ff1" factor="0.5" offset="0.01"/><Sum name="s" inputCount="2"/>'},
-     r"<Sum> name = 's': a Sum function, which delta-cosim does not compute"),
+     r"the Sum 's' has no connection to its signal 'in\[0\]': every signal of a function must be connected"),
+    ({"functions": '<LinearTransformation name="ff1" factor="0.5"/><VectorLinearTransformation name="v"/>'},
+     r"<VectorLinearTransformation> name = 'v': libcosim has no VectorLinearTransformation"),
     ({"connections": '<SignalConnection><Signal function="nowhere" name="in"/>'
                      '<Variable simulator="plant" name="x"/></SignalConnection>'},
-     r"<SignalConnection>: signal nowhere:in is no end .* of a LinearTransformation"),
+     r"<SignalConnection>: nowhere:in is no signal of a function in <Functions>"),
     ({"top": "<Scenario/>"}, r"<Scenario>: an element delta-cosim does not know"),
     ({"connections": '<VariableConnection><Variable simulator="plant" name="theta[1]"/>'
                      '<Variable simulator="controller" name="tau[1]"/></VariableConnection>'},
