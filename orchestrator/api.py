@@ -296,7 +296,7 @@ def identify(log, scenario=None, *, plant=None, plant_interface=None, estimate=N
         raise ScenarioError("validate_scenario needs a validation log (validate)", argument="validate_scenario")
     problem = prepare_fit(log, scenario, plant=plant, plant_interface=plant_interface, estimate=estimate or {},
                           method=method, window=window, noise=noise, fmu_dir=fmu_dir, scheme=scheme)
-    validation = prepare_validation(problem, validate, validate_scenario, plant, plant_interface, fmu_dir)
+    validation = prepare_validation(problem, validate, validate_scenario, plant, plant_interface, fmu_dir, scheme)
     fit, data = finish_fit(problem, out, workers, scheduler, validation, FitProgress() if progress else None)
     return IdentifyResult(fit, data)
 

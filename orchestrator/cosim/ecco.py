@@ -23,15 +23,8 @@ from __future__ import annotations
 
 import math
 
+from ..system.ecco_settings import NS, to_ns
 from ..system.scenario import ScenarioError
-
-NS = 1_000_000_000
-"""Nanoseconds per second: libcosim's time unit."""
-
-
-def to_ns(seconds: float) -> int:
-    """A time or duration in s as libcosim's ``to_duration`` makes it: truncated to whole ns."""
-    return int(seconds * NS)
 
 
 def to_seconds(ns: int) -> float:
@@ -62,11 +55,15 @@ class Ecco:
         """(k, t in s, whether it is the last point) of every communication point, as the steps go."""
         k = 0
         while True:
-            final = self.last_ns is not None and self.stop_ns - self.t_ns < 0.01 * self.last_ns
+            final = self.done()
             yield k, to_seconds(self.t_ns), final
             if final:
                 return
             k += 1
+
+    def done(self) -> bool:
+        """Whether this point ends the run: the stop time reached or less than 1 % of the last step ahead."""
+        return self.last_ns is not None and self.stop_ns - self.t_ns < 0.01 * self.last_ns
 
     def dt(self) -> float:
         """The step about to be taken (s), as the FMUs are given it."""
@@ -112,7 +109,8 @@ class Ecco:
     def progress(self, progress):
         """``progress(k, n)`` told the share of the simulated time done, in thousandths."""
         span = max(1, self.stop_ns - self.start_ns)
-        return lambda k, n: progress(min(1000, (self.t_ns - self.start_ns) * 1000 // span), 1000)
+        return lambda k, n: progress(1000 if self.done() else min(999, (self.t_ns - self.start_ns) * 1000 // span),
+                                     1000)
 
     def report(self) -> dict:
         """The steps taken (count, smallest, largest, s), where the run ended (s) and each bond's residual energy

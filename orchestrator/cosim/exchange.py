@@ -214,6 +214,8 @@ def _loop_op(members, loop: Loop, ops, tolerance: float, iterations: int):
     names = [members[i].fmu.name for i in loop.members]
 
     def change(a, b) -> float:
+        if a == b or (a != a and b != b):     # NaN to NaN (non_finite = "record") is no change
+            return 0.0
         if isinstance(a, float) or isinstance(b, float):
             return abs(a - b) / max(abs(a), 1.0)
         return 0.0 if a == b else math.inf

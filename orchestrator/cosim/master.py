@@ -25,6 +25,11 @@ and fed at the start of its own steps (libcosim transfers a value only at common
 two FMUs' steps; the values are the same whenever one step divides the other). A connection may carry a linear
 transformation (``[[connections]] factor``, ``offset``): the input gets factor * source + offset.
 
+Under OSP's ``ecco`` algorithm (an OSP structure's ``<Algorithm>ecco</Algorithm>``) the steps vary: every FMU
+steps on the last point's outputs (Jacobi), all with one step that a controller on the power bonds' residual energy
+sets after each step (:mod:`orchestrator.cosim.ecco`, libcosim's ``ecco_algorithm``); the run ends at the first
+point at or just short of the stop time, the last step not clipped.
+
 An FMU that asks to end the simulation (:class:`~orchestrator.common.errors.FmuTerminated`) ends
 the run there: a last row at the time it reached, everything kept, not a failure.
 
@@ -43,9 +48,7 @@ comes from) is :mod:`orchestrator.cosim.wiring`; instantiating, parameters and l
 from __future__ import annotations
 
 import contextlib
-import math
 import time as _time
-from itertools import chain, repeat
 
 import numpy as np
 
@@ -136,13 +139,12 @@ def _apply(changes, fmus, t, steer) -> None:
 
 def _fixed_points(t0: float, h: float, n: int):
     """(k, t = t0 + k h in s, whether it is the last point) of a fixed-step run's n + 1 points."""
-    return zip(range(n + 1), map(t0.__add__, map(h.__mul__, range(n + 1))), chain(repeat(False, n), (True,)))
+    return ((k, t0 + k * h, k == n) for k in range(n + 1))
 
 
 def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pacer, report, steer) -> Results:
     h, t0 = scenario.step_size, scenario.start_time
-    # ecco: the most steps it can take (its smallest step every time), which the observers lay out their rows for
-    n = scenario.steps if scenario.ecco is None else math.ceil((scenario.stop_time - t0) / scenario.ecco.min_step_size) + 2
+    n = scenario.steps          # ecco: an estimate, which the observers lay out their rows for
     if scenario.ecco is not None and pacer is not None:
         raise ScenarioError(f"{scenario.source}: the ecco algorithm varies its steps; a run paced in real time "
                             f"needs fixed ones")
@@ -160,10 +162,10 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             if spec.contract:
                 fmu = resolve(fmu, spec.contract, spec.ports, f"{scenario.source}: [fmus.{spec.name}]")
             fmus[spec.name] = fmu
+        ecco = None if scenario.ecco is None else Ecco(scenario.ecco, scenario.bonds, fmus, t0, scenario.stop_time)
         steps = fmu_steps(scenario, fmus)
         members, initial, names = wire(scenario, fmus, steps)
         jacobi = scenario.scheme == "jacobi" or scenario.ecco is not None     # ecco is Jacobi
-        ecco = None if scenario.ecco is None else Ecco(scenario.ecco, scenario.bonds, fmus, t0, scenario.stop_time)
         schedule = None if jacobi else exchange_plan(members)
         recorder.check(names, scenario.source)
         kinds = [m.fmu.kind(v) for m in members for v in m.output_names]
@@ -255,7 +257,7 @@ def _run(scenario, fmu_paths, fmus, holder, progress, observers, instrument, pac
             recorder.finish(False)
             if holder.received:   # the interrupt landed inside the FMU's own code
                 message = (f"run {_stopped(holder)} at t = {t:.6g} s, inside FMU '{exc.instance}' "
-                           f"({exc.call}), which answered fmi2Fatal; {_kept(recorder)}")
+                           f"({exc.call}), which failed; {_kept(recorder)}")
                 raise CosimError(message, results(False, message), interrupted=True) from None
             message = f"{exc}\n{_kept(recorder)}"
             raise CosimError(message, results(False, message)) from None

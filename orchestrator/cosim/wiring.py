@@ -56,7 +56,7 @@ def fmu_steps(scenario: Scenario, fmus: dict) -> dict:
         if not whole_steps(step, h):
             raise ScenarioError(f"{where}: its step {step!r} s is not a whole multiple of the master step "
                                 f"[master].step_size = {h!r} s")
-        if whole_steps(span, step) is None:
+        if scenario.ecco is None and whole_steps(span, step) is None:     # ecco's steps vary
             raise ScenarioError(f"{where}: the run of {span!r} s (stop_time - start_time) is not a whole number of "
                                 f"its steps of {step!r} s")
         steps[spec.name] = h if whole_steps(step, h) == 1 else step
@@ -134,6 +134,7 @@ def wire(scenario: Scenario, fmus: dict, steps: dict):
         a, b = fmus[ia].kind(x), fmus[ib].kind(y)
         if kind_family(a) != kind_family(b):
             raise ScenarioError(f"cannot connect {ia}.{x} (a {a}) to {ib}.{y} (a {b}): connections join like types")
+    fed_once(scenario, fmus)
     initial_order(order, initial)
     offsets, pos = {}, 0
     for i in order:
@@ -157,6 +158,19 @@ def wire(scenario: Scenario, fmus: dict, steps: dict):
     return members, initial, [f"{i}.{v}" for i in order for v in outputs[i]]
 
 
+def fed_once(scenario: Scenario, fmus: dict) -> None:
+    """Refuses an input element that two connections feed (``u`` and ``u[1]`` alike), naming both sources; a
+    sum's terms are one source."""
+    plain = scalar_links(fmus, [(a, b) for a, b in scenario.connections if b not in scenario.sums])
+    summed = [("+".join(f"{ia}.{x}" for ia, x in terms), ib, y) for ib, y, terms in summed_links(scenario, fmus)]
+    seen = {}
+    for source, ib, y in [(f"{ia}.{x}", ib, y) for ia, x, ib, y in plain] + summed:
+        if (ib, y) in seen:
+            raise ScenarioError(f"{ib}.{y} is fed twice, by {seen[ib, y]} and by {source}: an input has one "
+                                "source (a sum of outputs is written as one connection with several sources)")
+        seen[ib, y] = source
+
+
 def transformed_links(scenario: Scenario, fmus: dict) -> dict:
     """{(ia, x, ib, y): (factor, offset)}: the scalar links of the connections that carry a transformation,
     which joins floating-point variables only."""
@@ -173,7 +187,8 @@ def transformed_links(scenario: Scenario, fmus: dict) -> dict:
 
 
 def summed_links(scenario: Scenario, fmus: dict) -> list:
-    """[(ib, y, [(ia, x), ...])]: each input fed by a sum (``scenario.sums``), with its terms, which are Reals."""
+    """[(ib, y, [(ia, x), ...])]: each scalar input fed by a sum (``scenario.sums``), with its terms, which are
+    Reals; a vector input is summed element by element."""
     out = []
     for to, terms in scenario.sums.items():
         links = scalar_links(fmus, [(a, to) for a in terms])
@@ -182,7 +197,10 @@ def summed_links(scenario: Scenario, fmus: dict) -> list:
             if not all(is_float(k) for k in kinds):
                 raise ScenarioError(f"{scenario.source}: {to} is fed by a sum of {', '.join(terms)}, but {ia}.{x} -> "
                                     f"{ib}.{y} joins a {kinds[0]} to a {kinds[1]}: only Reals are summed")
-        out.append((links[0][2], links[0][3], [(ia, x) for ia, x, _, _ in links]))
+        by_target = {}
+        for ia, x, ib, y in links:
+            by_target.setdefault((ib, y), []).append((ia, x))
+        out.extend((ib, y, terms_of) for (ib, y), terms_of in by_target.items())
     return out
 
 

@@ -1,8 +1,9 @@
-"""Moving typed values in and out of an FMU: one reader and one writer for FMI 2.0 and FMI 3.0 alike.
+"""Moving typed values in and out of an FMU: one reader and one writer for FMI 1.0, 2.0 and 3.0 alike.
 
 * :func:`real_reader` / :func:`real_writer`: the master's hot path, scalar Reals (Float64) through
   the raw ctypes call bound once to its arrays (the version supplies the call and its arguments:
-  FMI 2.0's ``fmi2GetReal(c, vr, n, value)``, FMI 3.0's ``fmi3GetFloat64(c, vr, n, value, n)``).
+  FMI 1.0's ``fmiGetReal(c, vr, n, value)``, FMI 2.0's ``fmi2GetReal(c, vr, n, value)``, FMI 3.0's
+  ``fmi3GetFloat64(c, vr, n, value, n)``).
 * :class:`TypedPlan`, :func:`typed_reader` / :func:`typed_writer`: any mix of types and arrays,
   one FMI call per type (the version supplies the per-type get and set).
 * :func:`normalised`: values from fmpy as the master keeps them (:mod:`orchestrator.fmi.values`).

@@ -1,10 +1,11 @@
 """What every FMU instance the master drives shares, whatever its FMI version and interface.
 
 The shape is fmpy's (``_FMU`` -> ``_FMU2`` -> ``FMU2Model`` / ``FMU2Slave``): :class:`FmuBase`
-here, one class per FMI version below it (:mod:`orchestrator.fmi.fmi2`, :mod:`orchestrator.fmi.fmi3`:
-the calls, the typed values, the states), and the four instances the master opens as siblings
-(:mod:`~orchestrator.fmi.fmi2_cs`, :mod:`~orchestrator.fmi.fmi2_me`, :mod:`~orchestrator.fmi.fmi3_cs`,
-:mod:`~orchestrator.fmi.fmi3_me`), which :func:`orchestrator.fmi.factory.open_fmu` chooses between.
+here, one class per FMI version below it (:mod:`orchestrator.fmi.fmi1`, :mod:`orchestrator.fmi.fmi2`,
+:mod:`orchestrator.fmi.fmi3`: the calls, the typed values, the states), and the six instances the master opens
+as siblings (:mod:`~orchestrator.fmi.fmi1_cs`, :mod:`~orchestrator.fmi.fmi1_me`, :mod:`~orchestrator.fmi.fmi2_cs`,
+:mod:`~orchestrator.fmi.fmi2_me`, :mod:`~orchestrator.fmi.fmi3_cs`, :mod:`~orchestrator.fmi.fmi3_me`), which
+:func:`orchestrator.fmi.factory.open_fmu` chooses between.
 
 The wrapper is generic: what differs between exporters (where the FMU is extracted, whether its
 library may be unloaded) comes from a :class:`~orchestrator.fmi.policy.LoadPolicy`.

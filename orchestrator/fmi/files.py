@@ -45,12 +45,13 @@ def read_fmu_file(path, interface: str = ""):
     names = _safe_members(path)
     if "modelDescription.xml" not in names:
         raise FmuFileError(path, "not an FMU: the archive has no modelDescription.xml")
-    _check_fmi_version(path)
+    version = _check_fmi_version(path)
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:   # lxml, fmpy's own checks: the message says what is wrong
         reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise FmuFileError(path, f"invalid modelDescription.xml: {reason}") from None
+        raise FmuFileError(path, f"invalid modelDescription.xml (read as FMI {version}, as its fmiVersion "
+                                 f"says): {reason}") from None
     if md.coSimulation is None and md.modelExchange is None and getattr(md, "scheduledExecution", None) is not None:
         raise FmuFileError(path, f"the FMU (FMI {md.fmiVersion}) offers only Scheduled Execution (Clocks), "
                                  f"which the master does not run; it runs co-simulation and model exchange")
@@ -120,9 +121,9 @@ FMI_VERSIONS = ("1.0", "2.0", "3.0")
 """The fmiVersion values whose FMUs the master runs (FMI 3.0 also as 3.0.x)."""
 
 
-def _check_fmi_version(path: Path) -> None:
-    """FmuFileError unless modelDescription.xml starts as XML with an fmiModelDescription of an FMI version
-    we read, naming what it is instead; the rest is fmpy's to check."""
+def _check_fmi_version(path: Path) -> str:
+    """The fmiVersion of modelDescription.xml; FmuFileError unless it starts as XML with an fmiModelDescription
+    of an FMI version we read, naming what it is instead; the rest is fmpy's to check."""
     try:
         with zipfile.ZipFile(path) as z:
             data = z.read("modelDescription.xml")
@@ -140,6 +141,7 @@ def _check_fmi_version(path: Path) -> None:
         said = "no fmiVersion" if version is None else f"fmiVersion = {version!r}"
         raise FmuFileError(path, f"modelDescription.xml declares {said}; delta-cosim reads FMI "
                                  f"{', '.join(FMI_VERSIONS[:-1])} and {FMI_VERSIONS[-1]} FMUs")
+    return version
 
 
 def _extract(path, unzipdir=None) -> str:

@@ -114,7 +114,9 @@ class PlotData:
             planner = self.spec["reference_acceleration"].split(".", 1)[0]
             self._jerk_step = self.steps.get(planner, self.step_size)
         self.bucket = max(1, -(-(steps + 1) // self.max_buckets))
-        count = -(-(steps + 1) // self.bucket)
+        # room for twice the buckets: a run that takes more steps than it said (ecco's vary) has its buckets
+        # widened two-fold whenever they are full, and still keeps more than max_buckets of them
+        count = 2 * self.max_buckets
         width = len(self.names)
         self.lo, self.hi = np.full((count, width), np.inf), np.full((count, width), -np.inf)
         self.first, self.time = np.full((count, width), np.nan), np.full(count, np.nan)
@@ -129,6 +131,8 @@ class PlotData:
             parts.append(np.diff(np.vstack([before, acc]), axis=0) / self._jerk_step)
             self._previous_acc = acc[-1:]
         x = np.hstack(parts)
+        while k[-1] // self.bucket >= len(self.time):     # more rows than laid out for (ecco's steps vary)
+            self._coarsen()
         b = k // self.bucket
         edges = np.concatenate(([0], np.flatnonzero(np.diff(b)) + 1))
         ids = b[edges]
@@ -138,6 +142,21 @@ class PlotData:
         self.first[ids[starts]] = x[edges[starts]]
         self.time[ids[starts]] = t[edges[starts]]
         self.used = int(ids[-1]) + 1
+
+    def _coarsen(self) -> None:
+        """Twice the rows per bucket: buckets 2i and 2i + 1 become bucket i (their min, max and first row)."""
+        self.bucket *= 2
+        count = len(self.time)
+        half = -(-count // 2)
+
+        def halve(a, merge, fill):
+            padded = np.concatenate([a, np.full((2 * half - count,) + a.shape[1:], fill)])
+            out = np.full_like(a, fill)
+            out[:half] = padded[0::2] if merge is None else merge(padded[0::2], padded[1::2])
+            return out
+        self.lo, self.hi = halve(self.lo, np.fmin, np.inf), halve(self.hi, np.fmax, -np.inf)
+        self.first, self.time = halve(self.first, None, np.nan), halve(self.time, None, np.nan)
+        self.used = -(-self.used // 2)
 
     def finish(self, complete):
         pass

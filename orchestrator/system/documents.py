@@ -10,13 +10,27 @@ from __future__ import annotations
 
 import copy
 
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioError
+
+
+def osp_only(scenario: Scenario) -> str:
+    """What of ``scenario`` only an OSP structure holds ("the ecco algorithm", "power bond 'b'"), or ""."""
+    if scenario.ecco is not None:
+        return "the ecco algorithm"
+    return f"power bond {next(iter(scenario.bonds))!r}" if scenario.bonds else ""
 
 
 def scenario_document(scenario: Scenario) -> dict:
-    """``scenario`` as TOML data: parse_scenario(scenario_document(s)) runs as ``s`` does."""
+    """``scenario`` as TOML data: parse_scenario(scenario_document(s)) runs as ``s`` does. An OSP structure's
+    power bonds and ecco algorithm have no TOML form: ScenarioError names them."""
+    what = osp_only(scenario)
+    if what:
+        raise ScenarioError(f"{scenario.source}: {what} has no TOML form (TOML scenarios have no power bonds "
+                            f"and run at a fixed step): run the OSP structure itself")
     master = {"start_time": scenario.start_time, "stop_time": scenario.stop_time, "step_size": scenario.step_size,
               "scheme": scenario.scheme}
+    if scenario.non_finite != "stop":
+        master["non_finite"] = scenario.non_finite
     if scenario.loop_tolerance is not None:
         master["loop_tolerance"] = scenario.loop_tolerance
     if scenario.loop_iterations is not None:

@@ -9,6 +9,16 @@ import math
 from dataclasses import dataclass, fields
 
 from ..common.errors import ScenarioError
+from .osp_xml import number, tag
+
+
+NS = 1_000_000_000
+"""Nanoseconds per second: libcosim's time unit."""
+
+
+def to_ns(seconds: float) -> int:
+    """A time or duration in s as libcosim's ``to_duration`` makes it: truncated to whole ns."""
+    return int(seconds * NS)
 
 
 @dataclass(frozen=True)
@@ -31,8 +41,9 @@ class EccoSettings:
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"ecco {f.name} = {value!r} must be a finite number")
-        if self.min_step_size <= 0:
-            raise ValueError(f"ecco min_step_size = {self.min_step_size!r} s must be > 0")
+        if to_ns(self.min_step_size) < 1:
+            raise ValueError(f"ecco min_step_size = {self.min_step_size!r} s must be at least 1e-9 s (libcosim keeps "
+                             f"time in whole ns)")
         if not self.min_step_size <= self.step_size <= self.max_step_size:
             raise ValueError(f"ecco step_size = {self.step_size!r} s must lie between min_step_size "
                              f"{self.min_step_size!r} s and max_step_size {self.max_step_size!r} s")
@@ -44,6 +55,12 @@ class EccoSettings:
                              f"and not both 0")
 
 
+    def expected_steps(self, span: float) -> int:
+        """The steps a run of ``span`` s would take at its first step size (in ns, as libcosim counts): what the
+        observers lay out their rows for. The real count varies; observers take the rows as they come."""
+        return max(1, -(-to_ns(span) // to_ns(self.step_size)))
+
+
 ELEMENTS = {"SafetyFactor": "safety_factor", "StepSize": "step_size", "MinimumStepSize": "min_step_size",
             "MaximumStepSize": "max_step_size", "MinimumChangeRate": "min_change_rate",
             "MaximumChangeRate": "max_change_rate", "ProportionalGain": "p_gain", "IntegralGain": "i_gain",
@@ -51,9 +68,9 @@ ELEMENTS = {"SafetyFactor": "safety_factor", "StepSize": "step_size", "MinimumSt
 """``<EccoConfiguration>``'s elements -> :class:`EccoSettings`' fields (libcosim's osp_config_parser)."""
 
 
-def read_ecco(el, where, number, tag) -> EccoSettings:
+def read_ecco(el, where) -> EccoSettings:
     """The settings of an ``<EccoConfiguration>`` element: each of :data:`ELEMENTS` once. ``where(el)`` places an
-    element, ``number(text, where)`` reads a finite number, ``tag(el)`` names an element without its namespace."""
+    element."""
     values = {}
     for child in el:
         if not isinstance(child.tag, str):

@@ -40,6 +40,7 @@ from ..common.errors import ScenarioError
 from .ecco_settings import read_ecco
 from .osp_functions import Signals, read_functions
 from .osp_groups import find_group, model_groups, paired_variables
+from .osp_xml import elements, number, tag
 from .scenario import FmuSpec, Scenario, check_times
 
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
@@ -49,14 +50,6 @@ DEFAULT_BASE_STEP = 0.1
 _TOP = ("StartTime", "EndTime", "BaseStepSize", "Algorithm", "Simulators", "Functions", "Connections",
         "EccoConfiguration")
 _TYPES = ("Real", "Integer", "Boolean", "String")
-
-
-def _tag(el) -> str:
-    return el.tag.split("}", 1)[1] if el.tag.startswith(f"{{{OSP_NS}}}") else el.tag
-
-
-def _elements(el) -> list:
-    return [c for c in el if isinstance(c.tag, str)]
 
 
 def read_osp(path, stop_time=None) -> Scenario:
@@ -74,14 +67,14 @@ def read_osp(path, stop_time=None) -> Scenario:
         raise ScenarioError(f"{file}: not valid XML: {exc}") from None
 
     def where(el) -> str:
-        return f"{file} line {el.sourceline}: <{_tag(el)}>"
+        return f"{file} line {el.sourceline}: <{tag(el)}>"
 
     if root.tag != f"{{{OSP_NS}}}OspSystemStructure":
         raise ScenarioError(f"{file}: the root element is {root.tag}, not <OspSystemStructure> in the namespace "
                             f"{OSP_NS}")
     top = {}
-    for el in _elements(root):
-        name = _tag(el)
+    for el in elements(root):
+        name = tag(el)
         if name not in _TOP or not el.tag.startswith(f"{{{OSP_NS}}}"):
             raise ScenarioError(f"{where(el)}: an element delta-cosim does not know (an OSP system structure has "
                                 f"{', '.join(_TOP)})")
@@ -94,13 +87,13 @@ def read_osp(path, stop_time=None) -> Scenario:
     if algorithm.lower() == "ecco":
         if "EccoConfiguration" not in top:
             raise ScenarioError(f"{where(top['Algorithm'])} ecco: the ecco algorithm needs its <EccoConfiguration>")
-        ecco = read_ecco(top["EccoConfiguration"], where, _number, _tag)
+        ecco = read_ecco(top["EccoConfiguration"], where)
     elif "EccoConfiguration" in top:
         notes = (f"{where(top['EccoConfiguration'])}: ignored, the algorithm is {algorithm}",)
     if "Simulators" not in top:
         raise ScenarioError(f"{file}: no <Simulators>")
     specs, fmus, groups = _simulators(top["Simulators"], file, where)
-    functions = read_functions(top.get("Functions"), where, _number, _tag)
+    functions = read_functions(top.get("Functions"), where)
     pairs, transforms, sums, bonds = _connections(top.get("Connections"), fmus, groups, functions, where, file)
     if ecco is not None and not bonds:
         raise ScenarioError(f"{where(top['Algorithm'])} ecco: the ecco algorithm needs a power bond (powerBond on "
@@ -136,7 +129,8 @@ def _decimated(specs, base: float, file: Path) -> tuple:
             factor = max(1, math.floor(step / base))
             rounded = factor * base
             notes.append(f"{file}: simulator {spec.name!r}: stepSize {step!r} s is not a whole multiple of "
-                         f"BaseStepSize {base!r} s; it steps every {factor} base step(s), {rounded!r} s, as libcosim does")
+                         f"BaseStepSize {base!r} s; it steps every {factor} base step(s), {rounded!r} s, "
+                         f"as libcosim does")
             spec = replace(spec, step_size=rounded)
         out.append(spec)
     return out, tuple(notes)
@@ -146,17 +140,7 @@ def _seconds(top: dict, name: str, default, where, positive: bool = False):
     el = top.get(name)
     if el is None:
         return default
-    value = _number((el.text or "").strip(), where(el), positive)
-    return value
-
-
-def _number(text, where: str, positive: bool = False) -> float:
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{where} {text!r} must be a number") from None
-    if not math.isfinite(value) or (positive and value <= 0):
-        raise ScenarioError(f"{where} {text!r} must be a finite number{' > 0' if positive else ''}")
+    value = number((el.text or "").strip(), where(el), positive)
     return value
 
 
@@ -184,8 +168,8 @@ def _simulators(simulators, file: Path, where) -> tuple:
     from ..fmi.files import read_fmu_file
 
     specs, fmus, groups = [], {}, {}
-    for el in _elements(simulators):
-        if _tag(el) != "Simulator":
+    for el in elements(simulators):
+        if tag(el) != "Simulator":
             raise ScenarioError(f"{where(el)} in <Simulators>: an element delta-cosim does not know")
         name = el.get("name")
         if not name or name in fmus:
@@ -196,22 +180,23 @@ def _simulators(simulators, file: Path, where) -> tuple:
         except FmuFileError as exc:
             raise ScenarioError(f"{where(el)} {name!r}: {exc}") from None
         variables = {v.name: v for v in md.modelVariables}
-        step = None if el.get("stepSize") is None else _number(el.get("stepSize"), f"{where(el)} stepSize",
+        step = None if el.get("stepSize") is None else number(el.get("stepSize"), f"{where(el)} stepSize",
                                                                positive=True)
         values = {}
-        for child in _elements(el):
-            if _tag(child) != "InitialValues":
-                raise ScenarioError(f"{where(child)} in <Simulator name={name!r}>: an element delta-cosim does not know")
-            for iv in _elements(child):
+        for child in elements(el):
+            if tag(child) != "InitialValues":
+                raise ScenarioError(f"{where(child)} in <Simulator name={name!r}>: an element delta-cosim does "
+                                    f"not know")
+            for iv in elements(child):
                 variable = iv.get("variable")
-                typed = _elements(iv)
-                if _tag(iv) != "InitialValue" or len(typed) != 1 or _tag(typed[0]) not in _TYPES:
+                typed = elements(iv)
+                if tag(iv) != "InitialValue" or len(typed) != 1 or tag(typed[0]) not in _TYPES:
                     raise ScenarioError(f"{where(iv)}: an initial value is <InitialValue variable=...> holding one "
                                         f"of <{'>, <'.join(_TYPES)}>")
                 if variable not in variables:
                     raise ScenarioError(f"{where(iv)} variable = {variable!r}: FMU {path.name} of simulator "
                                         f"{name!r} has no such variable")
-                values[variable] = _value(_tag(typed[0]), typed[0].get("value"), where(typed[0]))
+                values[variable] = _value(tag(typed[0]), typed[0].get("value"), where(typed[0]))
         fmus[name] = md
         groups[name] = model_groups(path, md.modelName, file)[0]
         specs.append(FmuSpec(name, str(path), values, step_size=step, interface="co_simulation"))
@@ -256,21 +241,25 @@ def _directed(a: tuple, b: tuple, where: str) -> tuple:
 
 
 def _two(el, kind: str, where) -> list:
-    ends = [c for c in _elements(el) if _tag(c) == kind]
-    if len(ends) != 2 or len(_elements(el)) != 2:
+    ends = [c for c in elements(el) if tag(c) == kind]
+    if len(ends) != 2 or len(elements(el)) != 2:
         raise ScenarioError(f"{where(el)} must hold two <{kind} simulator=... name=...>")
     return ends
 
 
-def _bond_roles(el, ends, where) -> dict:
-    """{"input": "sim.var", "output": "sim.var"} of a power-bond connection, from its Variables' causality."""
+def _bond_roles(ends, points, where) -> dict:
+    """{"input": "sim.var", "output": "sim.var"} of a power-bond connection, from its Variables' causality, which
+    must be the FMU's (``points``: (simulator, variable, causality) of each end)."""
     roles = {}
-    for end in ends:
+    for end, (simulator, variable, causality) in zip(ends, points):
         role = end.get("causality")
         if role not in ("input", "output") or role in roles:
             raise ScenarioError(f"{where(end)} causality = {role!r}: each <Variable> of a power bond says its role, "
                                 f"one input and one output (libcosim reads it from the structure)")
-        roles[role] = f"{end.get('simulator')}.{end.get('name')}"
+        if role != ("output" if causality == "calculatedParameter" else causality):
+            raise ScenarioError(f"{where(end)} causality = {role!r}, but {simulator}.{variable} is an {causality} "
+                                f"of its FMU: the bond's power would be computed from the wrong ends")
+        roles[role] = f"{simulator}.{variable}"
     return roles
 
 
@@ -293,13 +282,14 @@ def _connections(connections, fmus: dict, groups: dict, functions: dict, where, 
             raise ScenarioError(f"{where(el)} simulator = {simulator!r} is no simulator of <Simulators>")
         return simulator, find_group(groups[simulator], el.get("name"), f"{where(el)} of simulator {simulator!r}")
 
-    for el in _elements(connections):
-        name = _tag(el)
+    for el in elements(connections):
+        name = tag(el)
         if name == "VariableConnection":
             ends = _two(el, "Variable", where)
-            add(*_directed(*(_endpoint(e, fmus, where) for e in ends), where(el)), el)
+            points = [_endpoint(e, fmus, where) for e in ends]
+            add(*_directed(*points, where(el)), el)
             if el.get("powerBond"):
-                bonded.setdefault(el.get("powerBond"), []).append(_bond_roles(el, ends, where))
+                bonded.setdefault(el.get("powerBond"), []).append(_bond_roles(ends, points, where))
         elif name == "VariableGroupConnection":
             if el.get("powerBond"):
                 raise ScenarioError(f"{where(el)} powerBond = {el.get('powerBond')!r}: a power bond on a group "
@@ -333,9 +323,9 @@ def _signal_connection(el, name, signals, fmus, group, where) -> None:
     """One ``<SignalConnection>`` (a variable and a signal) or ``<SignalGroupConnection>`` (a variable group and a
     signal group, element by element) into ``signals``."""
     single = name == "SignalConnection"
-    parts = {_tag(c): c for c in _elements(el)}
+    parts = {tag(c): c for c in elements(el)}
     want = {"Variable", "Signal"} if single else {"VariableGroup", "SignalGroup"}
-    if set(parts) != want or len(_elements(el)) != 2:
+    if set(parts) != want or len(elements(el)) != 2:
         raise ScenarioError(f"{where(el)} must hold one <{'> and one <'.join(sorted(want))}>")
     sig = parts["Signal" if single else "SignalGroup"]
     function = sig.get("function")

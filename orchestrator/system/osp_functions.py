@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..common.errors import ScenarioError
+from .osp_xml import number, tag
 
 
 @dataclass(frozen=True)
@@ -64,9 +65,8 @@ def _count(el, key: str, where: str) -> int:
     return value
 
 
-def read_functions(functions, where, number, tag) -> dict:
-    """{name: Function} of ``<Functions>`` (None: none). ``where(el)`` places an element, ``number(text, where)``
-    reads a finite number, ``tag(el)`` gives its name without the namespace."""
+def read_functions(functions, where) -> dict:
+    """{name: Function} of ``<Functions>`` (None: none). ``where(el)`` places an element."""
     out = {}
     if functions is None:
         return out

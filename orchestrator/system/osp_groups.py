@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..common.errors import ScenarioError
+from .osp_xml import tag
 
 
 @dataclass(frozen=True)
@@ -30,24 +31,20 @@ class VariableGroup:
     groups: tuple = field(default_factory=tuple)
 
 
-def _tag(el) -> str:
-    return el.tag.split("}", 1)[1] if isinstance(el.tag, str) and el.tag.startswith("{") else el.tag
-
-
 def _group(el, file: Path) -> VariableGroup:
     variables, groups = [], []
     for child in el:
         if not isinstance(child.tag, str):
             continue
-        if _tag(child) == "Variable":
+        if tag(child) == "Variable":
             if not child.get("ref"):
                 raise ScenarioError(f"{file} line {child.sourceline}: <Variable> needs its ref (the FMU variable)")
             variables.append(child.get("ref"))
         else:
             groups.append(_group(child, file))
     if not el.get("name"):
-        raise ScenarioError(f"{file} line {el.sourceline}: <{_tag(el)}> needs a name")
-    return VariableGroup(el.get("name"), _tag(el), tuple(variables), tuple(groups))
+        raise ScenarioError(f"{file} line {el.sourceline}: <{tag(el)}> needs a name")
+    return VariableGroup(el.get("name"), tag(el), tuple(variables), tuple(groups))
 
 
 def model_groups(fmu_path: Path, model_name: str, structure: Path) -> tuple:
@@ -62,7 +59,7 @@ def model_groups(fmu_path: Path, model_name: str, structure: Path) -> tuple:
                 root = etree.parse(str(file)).getroot()
             except etree.XMLSyntaxError as exc:
                 raise ScenarioError(f"{file}: not valid XML: {exc}") from None
-            top = next((c for c in root if isinstance(c.tag, str) and _tag(c) == "VariableGroups"), None)
+            top = next((c for c in root if isinstance(c.tag, str) and tag(c) == "VariableGroups"), None)
             groups = [] if top is None else [_group(c, file) for c in top if isinstance(c.tag, str)]
             return {g.name: g for g in groups}, file
     return {}, None

@@ -108,7 +108,11 @@ class Scenario:
 
     @property
     def steps(self) -> int:
-        """Master steps from start to stop (a whole number: checked when the scenario is built)."""
+        """Master steps from start to stop (a whole number: checked when the scenario is built); under ecco, the
+        number its first step size would take (:meth:`~orchestrator.system.ecco_settings.EccoSettings.
+        expected_steps`: the real one varies)."""
+        if self.ecco is not None:
+            return self.ecco.expected_steps(self.stop_time - self.start_time)
         return whole_steps(self.stop_time - self.start_time, self.step_size)
 
     def fmu(self, name: str) -> FmuSpec:
@@ -142,7 +146,11 @@ class Scenario:
         """A copy with another stop time or step (s)."""
         stop = self.stop_time if stop_time is None else _positive("stop_time", stop_time, self.source)
         step = self.step_size if step_size is None else _positive("step_size", step_size, self.source)
-        _check_whole(self.start_time, stop, step, self.source)
+        if self.ecco is None:
+            _check_whole(self.start_time, stop, step, self.source)
+        elif stop <= self.start_time:     # ecco's steps vary: the run need not be a whole number of them
+            raise ScenarioError(f"{self.source}: [master].stop_time = {stop!r} must be after start_time = "
+                                f"{self.start_time!r}")
         return replace(self, stop_time=stop, step_size=step)
 
 

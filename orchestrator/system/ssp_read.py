@@ -58,7 +58,7 @@ from pathlib import Path
 
 from ..common.errors import ScenarioError
 from .scenario import NON_FINITE, SCHEMES, Scenario, check_times
-from .ssp_elements import NS, check_elements, located, qname
+from .ssp_elements import NS, OSP_FIXED_STEP, check_elements, located, qname
 from .ssp_parameters import bind_parameters, check_binding
 from .ssp_specs import fmu_spec, without_derived
 from .ssp_structure import read_component, read_connections, read_times
@@ -147,8 +147,7 @@ def _scheme(root, ours, file: str) -> tuple:
         if scheme not in SCHEMES:
             raise ScenarioError(f"{located(file, ours)} scheme = {scheme!r} must be one of {list(SCHEMES)}")
         return scheme, ()
-    osp = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
-                    "/osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    osp = root.find(f"ssd:DefaultExperiment/{OSP_FIXED_STEP}", NS)
     if osp is None:
         return "gauss_seidel", ()
     return "jacobi", (f"{file}: OSP's FixedStepAlgorithm: run as libcosim runs it, under the Jacobi scheme (every "

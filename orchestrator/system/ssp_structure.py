@@ -11,7 +11,7 @@ from pathlib import Path
 from ..common.errors import ScenarioError
 from .ports import unit_of
 from .ssp_archive import archive_member, extract
-from .ssp_elements import NS, located, qname
+from .ssp_elements import NS, OSP_FIXED_STEP, located, qname
 from .ssp_format import connection, port_named
 from .ssp_units import Units
 
@@ -75,6 +75,7 @@ def read_component(archive, el, file: str) -> Component:
 
 
 def checked_number(text, where: str, positive: bool = False) -> float:
+    """``text`` as a finite number (> 0 if ``positive``); ScenarioError at ``where`` names the text otherwise."""
     try:
         value = float(text)
     except (TypeError, ValueError):
@@ -174,8 +175,7 @@ def read_times(root, components, ours, stop_time, file: str) -> tuple:
     step = None
     if ours is not None and ours.get("stepSize") is not None:
         step = checked_number(ours.get("stepSize"), f"{located(file, ours)} stepSize", positive=True)
-    algorithm = None if experiment is None else experiment.find(
-        "ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    algorithm = None if experiment is None else experiment.find(OSP_FIXED_STEP, NS)
     if step is None and algorithm is not None:
         step = checked_number(algorithm.get("baseStepSize"), f"{located(file, algorithm)} baseStepSize", positive=True)
     if step is None:

@@ -222,9 +222,10 @@ def summary(metrics: dict, out_dir: Path, results_name: str = "results.csv") -> 
     steps = f"{metrics['step_size_s'] * 1e3:g} ms{rates}"
     if metrics.get("ecco"):
         e = metrics["ecco"]
-        steps = f"{e['min_step_size_s'] * 1e3:g} to {e['max_step_size_s'] * 1e3:g} ms (ecco)"
-    lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {steps} in {metrics['wall_time_s']:.2f} s "
-             f"(real-time factor {metrics['real_time_factor']:.2f})"]
+        steps = "none taken (ecco)" if e["min_step_size_s"] is None else \
+            f"{e['min_step_size_s'] * 1e3:g} to {e['max_step_size_s'] * 1e3:g} ms (ecco)"
+    lines = [f"mode {metrics.get('mode') or '-'}: {metrics['steps']} steps of {steps} in "
+             f"{metrics['wall_time_s']:.2f} s (real-time factor {metrics['real_time_factor']:.2f})"]
     if "peak_tracking_error_rad" not in metrics:      # a run without [metrics]: it only recorded
         lines.append(f"written to {out_dir}/ ({results_name}, metrics.json, outputs.png)")
         return "\n".join(lines)

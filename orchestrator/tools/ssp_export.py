@@ -60,6 +60,7 @@ from ..cosim.wiring import fmu_steps, instance_parameters, scalar_links, transfo
 from ..fmi.base import FmuError
 from ..fmi.factory import open_fmu
 from ..fmi.files import read_fmu_file
+from ..system.documents import osp_only
 from ..system.ports import MappedFmu, ports_for
 from ..system.scenario import Scenario
 from ..system.ssp_format import connection, port_named
@@ -101,6 +102,8 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
         to, terms = next(iter(scenario.sums.items()))
         raise ScenarioError(f"{scenario.source}: {to} is fed the sum of {', '.join(terms)}; SSP 1.0 connections "
                             f"join one output to one input, and have no sum")
+    if osp_only(scenario):
+        raise ScenarioError(f"{scenario.source}: {osp_only(scenario)} is OSP's, and SSP 1.0 has no form for it")
     if out.suffix != ".ssp":
         raise ScenarioError(f"out {out}: the archive's name must end in .ssp (libcosim tells an archive from "
                             f"a folder by it)", argument="out")

@@ -181,6 +181,44 @@ def test_a_bond_that_is_no_pair_is_refused(fmus, tmp_path, capsys, edit, named):
     assert re.search(named, err), err
 
 
+def test_a_bond_whose_roles_are_not_the_fmus_causality_is_refused(fmus, tmp_path, capsys):
+    """libcosim takes a bond's roles from the structure: a role that is not the FMU's would compute the bond's
+    power from the wrong ends, so it is refused, naming the variable."""
+    structure = _wheel(tmp_path / "swapped", fmus)
+    text = structure.read_text()
+    structure.write_text(text.replace(_var("mass", "v", "output"), _var("mass", "v", "input"), 1)
+                         .replace(_var("spring", "v", "input"), _var("spring", "v", "output"), 1))
+    assert main(["run", str(structure), "--out", str(tmp_path / "out")]) == 2
+    assert "causality = 'input', but mass.v is an output of its FMU" in capsys.readouterr().err
+
+
+def test_an_ecco_run_need_not_be_a_whole_number_of_its_first_step(fmus, tmp_path):
+    """EndTime 0.2345 s with a first step of 1 ms: ecco's steps vary, so it runs, to the first point at or just
+    short of (less than 1 % of a step) the stop time."""
+    structure = _wheel(tmp_path / "odd", fmus, stop=0.2345)
+    here, metrics = _ours(structure, tmp_path / "out", ["mass.v"])
+    last = np.diff(here[:, 0])[-1]
+    assert 0.2345 - 0.01 * last <= here[-1, 0] < 0.2345 + last and metrics["ecco"]["end_time_s"] == here[-1, 0]
+
+
+def test_a_bonded_structure_is_not_turned_into_toml_or_ssp(fmu_paths, fmus, tmp_path):
+    """A sweep runs TOML documents of its scenario, and export-ssp writes SSP: neither has power bonds or ecco,
+    so both refuse, rather than run the wheel at a fixed step without saying so."""
+    from orchestrator.system.documents import scenario_document
+    from orchestrator.system.osp import read_osp
+    from orchestrator.system.scenario import ScenarioError
+    from orchestrator.tools.ssp_export import export_ssp
+
+    scenario = read_osp(_wheel(tmp_path / "bonded", fmus))
+    with pytest.raises(ScenarioError, match="the ecco algorithm has no TOML form"):
+        scenario_document(scenario)
+    with pytest.raises(ScenarioError, match="the ecco algorithm is OSP's, and SSP 1.0 has no form for it"):
+        export_ssp(scenario, fmu_paths, tmp_path / "wheel.ssp")
+    fixed = read_osp(_wheel(tmp_path / "fixed", fmus, algorithm="fixedStep"))
+    with pytest.raises(ScenarioError, match="power bond 'wheel' has no TOML form"):
+        scenario_document(fixed)
+
+
 def test_groups_of_different_sizes_are_refused_naming_both(fmus, tmp_path, capsys):
     uneven = SPRING_GROUPS.replace('<Variable ref="k"/>', "")
     structure = _functions_system(tmp_path / "uneven", fmus, {"BondMass": MASS_GROUPS, "BondSpring": uneven,

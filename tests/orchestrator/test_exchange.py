@@ -11,7 +11,7 @@ import pytest
 from fmu_edit import copy_fmu
 
 from orchestrator.cli import main
-from orchestrator.cosim.master import run
+from orchestrator.cosim.master import InitialisationError, run
 from orchestrator.system.scenario import DEFAULT_SCENARIO, parse_scenario
 
 
@@ -121,6 +121,16 @@ def test_a_diverging_loop_ends_the_run_naming_it(gain, tmp_path, capsys):
     assert "the algebraic loop a.y -> b.u ... b.y -> a.u" in err and "did not converge at t = 0 s" in err
     assert "after 30 iterations" in err and "loop_tolerance 1e-10" in err
     assert "Traceback" not in err
+
+
+def test_a_loop_that_settles_on_nan_is_recorded_under_non_finite_record(gain):
+    """k_a = NaN: the ring's fixed point is NaN, which stays NaN from one sweep to the next; recorded, that is
+    a converged loop and NaN rows, not a loop that fails to converge (and under the default, the run stops)."""
+    recorded = run(parse_scenario(tomllib.loads(_ring(gain, "nan", 'non_finite = "record"'))), {})
+    assert recorded.complete and np.all(np.isnan(recorded.column("a.y"))) and np.all(np.isnan(recorded.column("b.y")))
+    with pytest.raises(InitialisationError, match=r"FMU 'a': fmi2GetReal failed at t = 0 s: output y = nan is not "
+                                                  r"finite"):
+        run(parse_scenario(tomllib.loads(_ring(gain, "nan"))), {})
 
 
 # --- types, inputs, termination, no metrics -----------------------------------------------------------

@@ -246,3 +246,18 @@ def test_a_log_off_the_step_grid_with_other_noise_through_python(logs, fmu_dir, 
     table = r.to_pandas()
     assert list(table["name"]) == ["payload", "friction_viscous[1]"] and r.covariance.shape == (2, 2)
     assert len(r.plot().axes) == (12 if method == "closed_loop" else 6)
+
+
+def test_the_scheme_given_reaches_the_validation_run(logs, fmu_dir):
+    """``--scheme`` (``scheme=``) for identify: the fit's runs and the validation log's run alike, whatever the
+    scenario's file says; without it, the file's scheme."""
+    from orchestrator.tools.identify.problem import prepare_fit
+    from orchestrator.tools.identify.run import prepare_validation
+
+    tmp, clean = logs
+    for given, expected in ((None, "gauss_seidel"), ("jacobi", "jacobi")):
+        problem = prepare_fit(clean, _star(tmp, "schemes"), estimate={"payload": (0.0, 1.0)}, fmu_dir=fmu_dir,
+                              scheme=given)
+        validation = prepare_validation(problem, clean, None, fmu_dir=fmu_dir, scheme=given)
+        assert problem.scenario.scheme == validation.scenario.scheme == expected
+        assert validation.document["master"]["scheme"] == expected

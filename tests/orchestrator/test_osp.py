@@ -109,6 +109,13 @@ def test_the_star_as_an_osp_structure_runs_here_as_in_libcosim(fmu_paths, tmp_pa
     ({"algorithm": "ecco"}, r"line \d+: <Algorithm> ecco: the ecco algorithm needs its <EccoConfiguration>"),
     ({"algorithm": "ECCO", "top": "<EccoConfiguration><SafetyFactor>0.9</SafetyFactor></EccoConfiguration>"},
      r"<EccoConfiguration>: StepSize, MinimumStepSize, .*AbsoluteTolerance missing"),
+    ({"algorithm": "ecco", "top": "<EccoConfiguration>" + "".join(
+        f"<{k}>{v}</{k}>" for k, v in (("SafetyFactor", 0.8), ("StepSize", 1e-3), ("MinimumStepSize", 1e-10),
+                                       ("MaximumStepSize", 0.05), ("MinimumChangeRate", 0.2),
+                                       ("MaximumChangeRate", 1.5), ("ProportionalGain", 0.2), ("IntegralGain", 0.15),
+                                       ("RelativeTolerance", 1e-4), ("AbsoluteTolerance", 1e-4)))
+        + "</EccoConfiguration>"},
+     r"<EccoConfiguration>: ecco min_step_size = 1e-10 s must be at least 1e-9 s"),
     ({"algorithm": "variableStep"}, r"<Algorithm> 'variableStep': an algorithm delta-cosim does not know"),
     ({"connections": '<VariableGroupConnection><VariableGroup simulator="plant" name="angles"/>'
                      '<VariableGroup simulator="controller" name="angles"/></VariableGroupConnection>'},

@@ -169,3 +169,7 @@ def test_non_finite_is_checked():
         parse_scenario(_star(1.0, non_finite="skip"))
     assert parse_scenario(_star(1.0)).non_finite == "stop"
     assert parse_scenario(_star(1.0, non_finite="record")).non_finite == "record"
+    from orchestrator.system.documents import scenario_document     # what a sweep's runs are given
+
+    recorded = parse_scenario(_star(1.0, non_finite="record"))
+    assert parse_scenario(scenario_document(recorded)).non_finite == "record"

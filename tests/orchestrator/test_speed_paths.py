@@ -20,14 +20,15 @@ SPEC = {"reference": "a.r", "measured": "a.m", "torque": "a.u"}
 NAMES = [f"a.{s}[{j}]" for s in "rmu" for j in (1, 2, 3)]
 
 
-def _fed(steps: int, seed: int = 1, spec=SPEC):
-    """PlotData of a random walk with isolated spikes on every signal, fed in chunks as a run does."""
+def _fed(steps: int, seed: int = 1, spec=SPEC, told=None):
+    """PlotData of a random walk with isolated spikes on every signal, fed in chunks as a run does; told the run
+    takes ``told`` steps (default: ``steps``), as an ecco run's are an estimate."""
     rng = np.random.default_rng(seed)
     rows = np.cumsum(rng.normal(0, 1e-3, (steps + 1, 9)), axis=0)
     spikes = np.arange(40) * (steps // 40) + rng.integers(0, steps // 80, 40)   # one a bucket at most
     rows[spikes] += rng.choice([-1.0, 1.0], (40, 9)) * rng.uniform(5.0, 10.0, (40, 9))   # far beyond the walk
     data = plots.PlotData(spec, 5e-4)
-    data.start(NAMES, steps)
+    data.start(NAMES, steps if told is None else told)
     for k0 in range(0, steps + 1, 512):
         k = np.arange(k0, min(k0 + 512, steps + 1))
         data.chunk(k, k * 5e-4, rows[k])
@@ -35,11 +36,13 @@ def _fed(steps: int, seed: int = 1, spec=SPEC):
     return data, rows, spikes
 
 
-def test_decimated_plot_keeps_every_columns_min_and_max():
+@pytest.mark.parametrize("told", [None, 1_000, 3_001])
+def test_decimated_plot_keeps_every_columns_min_and_max(told):
+    """Also when the run takes more steps than it said (ecco's vary): the buckets widen as the rows come."""
     steps = 100_000
-    data, rows, spikes = _fed(steps)
+    data, rows, spikes = _fed(steps, told=told)
     t, y = data.envelope("a.r")
-    assert data.used <= plots.MAX_BUCKETS and len(t) == 2 * data.used
+    assert data.used <= plots.MAX_BUCKETS * (1 if told is None else 2) and len(t) == 2 * data.used
     for b in range(data.used):            # each bucket is drawn as the min and the max of its rows, exactly
         block = rows[b * data.bucket:(b + 1) * data.bucket, :3]
         np.testing.assert_array_equal(y[2 * b], block.min(axis=0))

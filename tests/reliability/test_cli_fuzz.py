@@ -31,7 +31,7 @@ EXPECTED = {
     "modelDescription not XML": "invalid modelDescription.xml: not XML",
     "modelDescription cut in half": "invalid modelDescription.xml",
     "modelDescription of another root": "its root element is <html>",
-    "fmiVersion 1.0": "declares fmiVersion = '1.0'",
+    "fmiVersion 1.0": "invalid modelDescription.xml (read as FMI 1.0, as its fmiVersion says): ",   # a 2.0 one
     "fmiVersion 4.0": "declares fmiVersion = '4.0'",
     "no fmiVersion": "declares no fmiVersion",
     "no binary for this platform": "no binary for this platform",

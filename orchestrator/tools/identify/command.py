@@ -58,7 +58,7 @@ def cmd_identify(args) -> None:
                           estimate=args.estimate, method=args.method, window=args.window, noise=noise,
                           fmu_dir=args.fmu_dir, scheme=args.scheme)
     validation = prepare_validation(problem, args.validate, args.validate_scenario, args.plant, args.plant_interface,
-                                    args.fmu_dir)
+                                    args.fmu_dir, args.scheme)
     out, progress = Path(args.out), FitProgress()
     try:
         fit, data = finish_fit(problem, out, args.workers, args.scheduler, validation, progress)

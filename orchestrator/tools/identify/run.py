@@ -7,14 +7,16 @@ from .fit import Fit, run_fit
 from .problem import prepare_fit
 
 
-def prepare_validation(problem, validate, validate_scenario, plant=None, plant_interface=None, fmu_dir="build/fmus"):
+def prepare_validation(problem, validate, validate_scenario, plant=None, plant_interface=None, fmu_dir="build/fmus",
+                       scheme=None):
     """The validation log's problem: its scenario (``validate_scenario``, else the fit's) run closed-loop with the
-    fit's estimates (their names and bounds), compared on the measured angles and the torques."""
+    fit's estimates (their names and bounds), compared on the measured angles and the torques; under ``scheme``
+    where given, as the fit."""
     if validate is None:
         return None
     estimates = {e.name: (e.low, e.high) for e in problem.estimates}
     return prepare_fit(validate, validate_scenario or problem.path, plant=plant, plant_interface=plant_interface,
-                       estimate=estimates, method="closed_loop", noise=problem.noise, fmu_dir=fmu_dir)
+                       estimate=estimates, method="closed_loop", noise=problem.noise, fmu_dir=fmu_dir, scheme=scheme)
 
 
 def validation_summary(fit: Fit, validation) -> dict:
