@@ -36,7 +36,7 @@ class Ecco:
     """The steps of one ecco run (module docstring), over the bonds ``scenario.bonds`` of the loaded ``fmus``."""
 
     def __init__(self, settings, bonds: dict, fmus: dict, start: float, stop: float):
-        self.settings, self.names = settings, list(bonds)
+        self.settings = settings
         self.t_ns, self.stop_ns = to_ns(start), to_ns(stop)
         self.start_ns = self.t_ns
         self.h_ns, self.last_ns = to_ns(settings.step_size), None

@@ -196,3 +196,24 @@ def test_a_step_size_off_the_base_step_is_rounded_down_as_libcosim_does_and_said
            f"steps every 2 base step(s), {2 * H!r} s" in runs["off"][1]
     assert "simulator 'controller'" in runs["below"][1] and "every 1 base step(s)" in runs["below"][1]
     assert "is not a whole multiple" not in runs["whole"][1] + runs["one"][1]
+
+
+@pytest.mark.parametrize("written, value", [("1", 1), ("true", 1), ("0", 0)])
+def test_a_boolean_initial_value_is_read_as_libcosim_reads_it(test_fmu, tmp_path, written, value):
+    """xs:boolean, as libcosim's parser takes it: "1" and "true" alike (and "0", "false"). The Signals FMU's
+    flag_out shows the flag it was given, on every row."""
+    folder = tmp_path / "flag"
+    folder.mkdir()
+    shutil.copy(test_fmu("fmus/signals_fmu.py"), folder / "Signals.fmu")
+    (folder / "OspSystemStructure.xml").write_text(f"""<?xml version="1.0" encoding="utf-8"?>
+<OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">
+  <EndTime>0.01</EndTime><BaseStepSize>0.001</BaseStepSize>
+  <Simulators><Simulator name="s" source="Signals.fmu"><InitialValues>
+    <InitialValue variable="flag"><Boolean value="{written}"/></InitialValue>
+  </InitialValues></Simulator></Simulators>
+</OspSystemStructure>
+""")
+    assert main(["run", str(folder), "--out", str(tmp_path / "out")]) == 0
+    with open(tmp_path / "out" / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 11 and {r["s.flag_out"] for r in rows} == {str(value)}
