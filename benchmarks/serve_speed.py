@@ -56,7 +56,7 @@ def page_runs(repeat: int, folder: Path, chromium: str) -> list:
                 t0 = time.perf_counter()
                 page.get_by_role("button", name="Run").click()
                 page.wait_for_function(f"Bokeh.documents[0].get_model_by_name('status').text.startsWith("
-                                       f"'run {i + 1} ') && document.querySelector('*') && "
+                                       f"'run {i + 1} ') && "
                                        f"Bokeh.documents[0].get_model_by_name('metrics').text.includes('metrics')",
                                        timeout=120_000, polling=20)
                 whole = time.perf_counter() - t0

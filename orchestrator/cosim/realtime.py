@@ -40,6 +40,11 @@ class Pacer:
             self.sleep(due - now - 5e-4 if due - now > 1e-3 else 0.0)
             now = self.clock()
 
+    def postpone(self, seconds: float) -> None:
+        """Every later deadline ``seconds`` later (a pause: the run goes on at its pace, not racing to catch up)."""
+        if self.start is not None:
+            self.start += seconds
+
     def report(self) -> dict:
         """For metrics.json: the factor, the points paced, the missed deadlines and their lateness (s)."""
         return {"factor": self.factor, "points": self.points, "missed_deadlines": self.missed,

@@ -10,7 +10,8 @@ Exchange; fmpy's ``simulateCS``/``simulateME`` drive it the same way):
   :meth:`Fmi1.exit_initialization` is where that call is made;
 * no ModelStructure: every output is taken to depend on every input (:meth:`Fmi1.dependencies`);
 * no FMU state (fmiGetFMUstate is FMI 2.0's): :meth:`Fmi1.get_state` is an FmuError saying so;
-* the types Real, Integer, Enumeration (as Integer), Boolean (fmiBoolean, a char) and String.
+* the types Real, Integer, Enumeration (as Integer), Boolean (fmiBoolean, a char) and String, got and set as
+  FMI 2.0's are (:class:`~orchestrator.fmi.scalar_calls.ScalarCalls`).
 
 The siblings add the library and the stepping: :mod:`orchestrator.fmi.fmi1_cs`, :mod:`orchestrator.fmi.fmi1_me`.
 """
@@ -18,19 +19,18 @@ from __future__ import annotations
 
 from fmpy import calloc, free
 from fmpy.fmi1 import (fmi1CallbackAllocateMemoryTYPE, fmi1CallbackFreeMemoryTYPE, fmi1CallbackFunctions,
-                       fmi1CallbackLoggerTYPE, fmi1Real, fmi1ValueReference)
+                       fmi1CallbackLoggerTYPE)
 
-from .access import normalised
-from .base import FmuBase, FmuError
+from .base import FmuError
+from .scalar_calls import ScalarCalls
 
 
-class Fmi1(FmuBase):
+class Fmi1(ScalarCalls):
     """An FMI 1.0 instance (not opened itself: a sibling is)."""
 
     FMI = "fmi1"
+    CALLS = "fmi"
     _GET_REAL, _SET_REAL = "fmi1GetReal", "fmi1SetReal"
-    _GETTERS = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getInteger", "Boolean": "getBoolean",
-                "String": "getString"}
 
     def __init__(self, path, instance_name: str, logging_on: bool = True, description=None):
         super().__init__(path, instance_name, logging_on, description)
@@ -65,33 +65,6 @@ class Fmi1(FmuBase):
 
     def declares_dependencies(self) -> bool:
         return False
-
-    # --- typed access ----------------------------------------------------------------
-    def _get_values(self, kind: str, refs: list, count: int) -> list:
-        name = self._GETTERS.get(kind)
-        if name is None:
-            raise TypeError(f"FMU '{self.name}': the master cannot read FMI 1.0 {kind} variables")
-        values = self._call(f"fmiGet{name[3:]}", getattr(self._slave, name), refs)
-        return normalised(kind, values)
-
-    def _set_values(self, kind: str, refs: list, values: list) -> None:
-        name = "s" + self._GETTERS.get(kind, "g?")[1:]
-        if not hasattr(self._slave, name):
-            raise TypeError(f"FMU '{self.name}': the master cannot set FMI 1.0 {kind} variables")
-        self._call(f"fmiSet{name[3:]}", getattr(self._slave, name), refs, values)
-
-    def _real_call(self, function: str, names) -> tuple:
-        """(ctypes ``function`` called without argument conversion, its arguments converted once, the value
-        buffer) for the Reals ``names``, built once: fmiGetReal(c, vr, nvr, value), as FMI 2.0's."""
-        refs = self.refs(names)
-        n, buf = len(refs), (fmi1Real * len(refs))()
-        return (*self._preset(function, (self._slave.component, (fmi1ValueReference * n)(*refs), n, buf)), buf)
-
-    def get_reals(self, refs) -> list:
-        return self._call("fmiGetReal", self._slave.getReal, refs)
-
-    def set_reals(self, refs, values):
-        self._call("fmiSetReal", self._slave.setReal, refs, values)
 
     # --- states: none in FMI 1.0 ---------------------------------------------------------------------
     def get_state(self):

@@ -10,7 +10,8 @@ NS = {**NAMESPACES,
       "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
       "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary"}
 _PREFIX = {uri: prefix for prefix, uri in NS.items()}
-OSP_FIXED_STEP = "ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/osp:Algorithm/osp:FixedStepAlgorithm"
+OSP_FIXED_STEP = ("ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
+                  "/osp:Algorithm/osp:FixedStepAlgorithm")
 """Where a DefaultExperiment carries OSP's fixed-step algorithm (its baseStepSize), as a path under it (for NS)."""
 
 _TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")

@@ -12,7 +12,7 @@ from pathlib import Path
 from ..common.errors import ScenarioError
 from ..common.process import write_file
 from .arguments import add_fmu_dir, add_scenario, add_scheme
-from .prepare import built_fmus
+from .prepare import built_fmus, with_choices
 
 
 def add_parser(subparsers) -> None:
@@ -108,8 +108,7 @@ def cmd_analyze(args) -> None:
     from ..outputs.plots import bode_plot
     from ..system.load import load_scenario
 
-    scenario = load_scenario(args.scenario)
-    scenario = scenario.with_scheme(args.scheme) if args.scheme else scenario
+    scenario = with_choices(load_scenario(args.scenario), scheme=args.scheme)
     settings, gains, theta0, h_pid, h_plant = loop_at_start(scenario, args.fmu_dir)
     robot = settings.robot
     with warnings.catch_warnings():

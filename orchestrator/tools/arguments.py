@@ -81,6 +81,7 @@ def lone_fmu(args, mode=None):
     Commands without the lone FMU's own flags (``export-ssp``) take its defaults."""
     from ..common.errors import ScenarioError
     from ..system.one_fmu import fmu_scenario
+    from .prepare import with_choices
 
     for argument in ("plant", "plant_interface", "mode"):
         if getattr(args, argument, None):
@@ -91,4 +92,4 @@ def lone_fmu(args, mode=None):
     given = {name: getattr(args, name, None) for name in ("interface", "stop_time", "step_size", "tolerance", "input")}
     alone = fmu_scenario(args.scenario, given["interface"] or "", given["stop_time"], given["step_size"],
                          given["tolerance"], given["input"])
-    return alone.with_scheme(args.scheme) if getattr(args, "scheme", None) else alone
+    return with_choices(alone, scheme=getattr(args, "scheme", None))

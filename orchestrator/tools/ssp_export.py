@@ -102,8 +102,9 @@ def export_ssp(scenario: Scenario, fmu_paths: dict, out) -> Export:
         to, terms = next(iter(scenario.sums.items()))
         raise ScenarioError(f"{scenario.source}: {to} is fed the sum of {', '.join(terms)}; SSP 1.0 connections "
                             f"join one output to one input, and have no sum")
-    if osp_only(scenario):
-        raise ScenarioError(f"{scenario.source}: {osp_only(scenario)} is OSP's, and SSP 1.0 has no form for it")
+    what = osp_only(scenario)
+    if what:
+        raise ScenarioError(f"{scenario.source}: {what} is OSP's, and SSP 1.0 has no form for it")
     if out.suffix != ".ssp":
         raise ScenarioError(f"out {out}: the archive's name must end in .ssp (libcosim tells an archive from "
                             f"a folder by it)", argument="out")

@@ -137,8 +137,8 @@ def _text(value) -> tuple:
 
 def _scenario_annotation(parent, scenario: Scenario, transformed: dict) -> None:
     """``dc:Scenario``: the base step, the scheme, what a non-finite output does, the loop settings, the
-    [[initial]] links, [metrics] and the connections' own transformations (scalar links, in the master's terms; the SSD's LinearTransformation
-    holds them folded with the port maps)."""
+    [[initial]] links, [metrics] and the connections' own transformations (scalar links, in the master's terms;
+    the SSD's LinearTransformation holds them folded with the port maps)."""
     attrs = {"version": "1", "stepSize": _number(scenario.step_size), "scheme": scenario.scheme,
              "nonFinite": scenario.non_finite}
     if scenario.loop_tolerance is not None:

@@ -103,7 +103,7 @@ def reference_root() -> Path | None:
 @dataclass(frozen=True)
 class Case:
     """One FMU file in one interface (``co_simulation`` or ``model_exchange``)."""
-    fmi: str            # "fmi2" or "fmi3"
+    fmi: str            # "fmi1", "fmi2" or "fmi3"
     model: str          # "BouncingBall", ...
     interface: str
     path: Path

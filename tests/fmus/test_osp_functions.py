@@ -3,24 +3,16 @@ Sum and VectorSum functions wired by SignalConnection and SignalGroupConnection,
 from the FMUs' OspModelDescription.xml, and a power bond of a mass and a spring-damper (a quarter car's wheel)
 under the ecco algorithm, with the same step sizes to the nanosecond. Real FMUs of our own (tests/fmus/bond_*.py,
 pair_probe.py, gain_fmu.py), each system in libcosim in a process of its own."""
-import csv
-import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from osp_runs import ecco_configuration, libcosim_run, our_run
 
 from orchestrator.cli import main
 
-ROOT = Path(__file__).resolve().parents[2]
-LIBCOSIM = ROOT / "tests" / "fmus" / "libcosim_osp.py"
 NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
-ECCO = {"SafetyFactor": 0.8, "StepSize": 1e-3, "MinimumStepSize": 1e-5, "MaximumStepSize": 0.05,
-        "MinimumChangeRate": 0.2, "MaximumChangeRate": 1.5, "ProportionalGain": 0.2, "IntegralGain": 0.15,
-        "RelativeTolerance": 1e-4, "AbsoluteTolerance": 1e-4}
 GROUPS = """<?xml version="1.0" encoding="utf-8"?>
 <OspModelDescription xmlns="https://open-simulation-platform.com/OspModelDescription/1.0.0" version="1.0">
   <VariableGroups>{}</VariableGroups>
@@ -49,8 +41,7 @@ def _system(folder: Path, fmus, simulators: dict, connections: str, functions=""
     for model, body in (groups or {}).items():
         (folder / f"{model}_OspModelDescription.xml").write_text(GROUPS.format(body))
     sims = "".join(f'<Simulator name="{n}" source="{m}.fmu"/>' for n, m in simulators.items())
-    ecco = "" if algorithm != "ecco" else \
-        "<EccoConfiguration>" + "".join(f"<{k}>{v!r}</{k}>" for k, v in ECCO.items()) + "</EccoConfiguration>"
+    ecco = "" if algorithm != "ecco" else ecco_configuration()
     path = folder / "OspSystemStructure.xml"
     path.write_text(f"""<?xml version="1.0" encoding="utf-8"?>
 <OspSystemStructure xmlns="{NS}" version="0.1">
@@ -63,23 +54,6 @@ def _system(folder: Path, fmus, simulators: dict, connections: str, functions=""
 </OspSystemStructure>
 """)
     return path
-
-
-def _libcosim(structure: Path, steps: int, names: list) -> dict:
-    pytest.importorskip("libcosimpy")
-    done = subprocess.run([sys.executable, str(LIBCOSIM), str(structure), str(steps), *names], capture_output=True,
-                          text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads([s for s in done.stdout.splitlines() if s.startswith("RESULT ")][-1][7:])
-
-
-def _ours(structure: Path, out: Path, names: list) -> tuple:
-    assert main(["run", str(structure), "--out", str(out)]) == 0
-    with open(out / "results.csv", newline="") as fh:
-        rows = list(csv.reader(fh))
-    column = {name: i for i, name in enumerate(rows[0])}
-    data = np.array([[float(r[0])] + [float(r[column[n]]) for n in names] for r in rows[1:]])
-    return data, json.loads((out / "metrics.json").read_text())
 
 
 MASS_GROUPS = ('<LinearMechanicalPort name="wheel"><Force name="force"><Variable ref="F"/></Force>'
@@ -112,15 +86,15 @@ def _functions_system(folder, fmus, groups=None):
                    groups=groups or {"BondMass": MASS_GROUPS, "BondSpring": SPRING_GROUPS, "PairProbe": PROBE_GROUPS})
 
 
-def test_sum_vector_sum_and_variable_groups_run_as_in_libcosim(fmus, tmp_path):
+def test_sum_vector_sum_and_variable_groups_run_as_inlibcosim_run(fmus, tmp_path):
     """Every step to 1e-9 of libcosim; and what the functions compute, checked on our own rows: gain.y is
     mass.v + spring.F of the point before (Jacobi: the sum is set at a point, read at the next), probe.y1, y2 are
     mass.v + spring.F and mass.x + spring.x of the point before (the probe holds what it was set over its step); the
     spring's third grouped variable, k, is beyond the VectorSum's dimension and not summed (as in libcosim)."""
     structure = _functions_system(tmp_path / "functions", fmus)
     names = ["mass.v", "mass.x", "spring.F", "spring.x", "gain.y", "probe.y1", "probe.y2"]
-    theirs = _libcosim(structure, 1000, names)
-    here, _ = _ours(structure, tmp_path / "out", names)
+    theirs = libcosim_run(structure, 1000, names)
+    here, _ = our_run(structure, tmp_path / "out", names)
     lc = np.array(theirs["series"])
     assert here.shape == (1001, 8) and lc.shape == (1000, 7)
     assert np.max(np.abs(here[1:, 1:] - lc)) <= 1e-9
@@ -141,14 +115,14 @@ def _wheel(folder, fmus, algorithm="ecco", stop=1.0, bond="wheel", second=True):
                    algorithm=algorithm, stop=stop)
 
 
-def test_a_power_bond_under_ecco_steps_as_libcosim_does(fmu_paths, fmus, tmp_path):
+def test_a_power_bond_under_ecco_steps_as_libcosim_does(fmus, tmp_path):
     """The quarter car's wheel under ecco: the same step sizes as libcosim's to the nanosecond, the same values to
     1e-9; the steps vary within their bounds; metrics.json reports them and the bond's residual energy."""
     structure = _wheel(tmp_path / "ecco", fmus)
     names = ["mass.v", "spring.F"]
-    here, metrics = _ours(structure, tmp_path / "out", names)
+    here, metrics = our_run(structure, tmp_path / "out", names)
     steps = len(here) - 1
-    theirs = _libcosim(structure, steps, names)
+    theirs = libcosim_run(structure, steps, names)
     times = np.array(theirs["times_ns"])
     h = np.diff(np.concatenate([[0], times]))
     ours_h = np.rint(np.diff(here[:, 0]) * 1e9)
@@ -160,6 +134,7 @@ def test_a_power_bond_under_ecco_steps_as_libcosim_does(fmu_paths, fmus, tmp_pat
     assert report["steps"] == steps and report["min_step_size_s"] == h.min() / 1e9
     assert report["max_step_size_s"] == h.max() / 1e9
     assert report["end_time_s"] == here[-1, 0] and 1.0 - 0.01 * h[-1] / 1e9 <= here[-1, 0] < 1.0 + h[-1] / 1e9
+    assert 1.0 - here[-2, 0] >= 0.01 * h[-2] / 1e9              # the first such point: the one before was not
     # the bond's residual energy from the rows: over step k, the spring moves at v[k] and pushes back with F[k + 1],
     # the mass is pushed by F[k] and moves at v[k + 1] (each input is the other side's output at the point before)
     v, f, dt = here[:, 1], here[:, 2], np.diff(here[:, 0])
@@ -196,12 +171,14 @@ def test_an_ecco_run_need_not_be_a_whole_number_of_its_first_step(fmus, tmp_path
     """EndTime 0.2345 s with a first step of 1 ms: ecco's steps vary, so it runs, to the first point at or just
     short of (less than 1 % of a step) the stop time."""
     structure = _wheel(tmp_path / "odd", fmus, stop=0.2345)
-    here, metrics = _ours(structure, tmp_path / "out", ["mass.v"])
-    last = np.diff(here[:, 0])[-1]
-    assert 0.2345 - 0.01 * last <= here[-1, 0] < 0.2345 + last and metrics["ecco"]["end_time_s"] == here[-1, 0]
+    here, metrics = our_run(structure, tmp_path / "out", ["mass.v"])
+    steps = np.diff(here[:, 0])
+    assert 0.2345 - 0.01 * steps[-1] <= here[-1, 0] < 0.2345 + steps[-1]
+    assert metrics["ecco"]["end_time_s"] == here[-1, 0]
+    assert 0.2345 - here[-2, 0] >= 0.01 * steps[-2]             # the first such point: the one before was not
 
 
-def test_a_bonded_structure_is_not_turned_into_toml_or_ssp(fmu_paths, fmus, tmp_path):
+def test_a_bonded_structure_is_not_turned_into_toml_or_ssp(fmus, tmp_path):
     """A sweep runs TOML documents of its scenario, and export-ssp writes SSP: neither has power bonds or ecco,
     so both refuse, rather than run the wheel at a fixed step without saying so."""
     from orchestrator.system.documents import scenario_document
@@ -213,16 +190,25 @@ def test_a_bonded_structure_is_not_turned_into_toml_or_ssp(fmu_paths, fmus, tmp_
     with pytest.raises(ScenarioError, match="the ecco algorithm has no TOML form"):
         scenario_document(scenario)
     with pytest.raises(ScenarioError, match="the ecco algorithm is OSP's, and SSP 1.0 has no form for it"):
-        export_ssp(scenario, fmu_paths, tmp_path / "wheel.ssp")
+        export_ssp(scenario, {}, tmp_path / "wheel.ssp")
     fixed = read_osp(_wheel(tmp_path / "fixed", fmus, algorithm="fixedStep"))
     with pytest.raises(ScenarioError, match="power bond 'wheel' has no TOML form"):
         scenario_document(fixed)
+    with pytest.raises(ScenarioError, match="power bond 'wheel' is OSP's, and SSP 1.0 has no form for it"):
+        export_ssp(fixed, {}, tmp_path / "wheel.ssp")
 
 
-def test_groups_of_different_sizes_are_refused_naming_both(fmus, tmp_path, capsys):
-    uneven = SPRING_GROUPS.replace('<Variable ref="k"/>', "")
-    structure = _functions_system(tmp_path / "uneven", fmus, {"BondMass": MASS_GROUPS, "BondSpring": uneven,
-                                                             "PairProbe": PROBE_GROUPS.replace('<Variable ref="u2"/>', "")})
+@pytest.mark.parametrize("groups, said", [
+    ({"PairProbe": PROBE_GROUPS.replace('<Variable ref="u2"/>', "")},
+     "group 'inputs' of simulator 'probe' holds 1 variables, vsum:out needs 2"),
+    ({"BondSpring": SPRING_GROUPS.replace('<Variable ref="v"/></LinearVelocity>', "</LinearVelocity>")},
+     "group 'velocity' holds 1 variables and 'velocity' holds 0: connected groups must have the same size"),
+])
+def test_groups_of_different_sizes_are_refused_naming_both(fmus, tmp_path, capsys, groups, said):
+    """A signal group fed by a shorter variable group, and two variable groups connected element by element whose
+    nested groups differ in size."""
+    chosen = {"BondMass": MASS_GROUPS, "BondSpring": SPRING_GROUPS, "PairProbe": PROBE_GROUPS, **groups}
+    structure = _functions_system(tmp_path / "uneven", fmus, chosen)
     assert main(["run", str(structure), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "group 'inputs' of simulator 'probe' holds 1 variables, vsum:out needs 2" in err, err
+    assert said in err, err

@@ -1,20 +1,13 @@
 """FMI 1.0 FMUs in systems (issue 25, part 1): the Reference FMUs' FMI 1.0 builds wired together with an FMI 2.0
 one, as an OSP structure run here and in libcosim, and as a TOML scenario. Lone FMI 1.0 FMUs against fmpy are
 tests/conformance's. The FMUs come from ``$REFERENCE_FMUS`` (fmi1/cs, fmi2)."""
-import csv
-import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from osp_runs import libcosim_run, our_run
 
-from orchestrator.cli import main
-
-ROOT = Path(__file__).resolve().parents[2]
-LIBCOSIM = ROOT / "tests" / "fmus" / "libcosim_osp.py"
 H, STOP, K = 0.01, 1.0, 2.0          # s, s, 1/s: Dahlquist's dx/dt = -k x
 SIGNALS = ["d.x", "f.Float64_continuous_output", "g.Float64_continuous_output"]
 
@@ -22,10 +15,10 @@ SIGNALS = ["d.x", "f.Float64_continuous_output", "g.Float64_continuous_output"]
 @pytest.fixture
 def reference(tmp_path):
     """The three FMUs copied into a folder: FMI 1.0 Dahlquist and Feedthrough, FMI 2.0 Feedthrough."""
-    from tests.conformance.reference_cases import reference_root
+    from tests.conformance.reference_cases import SKIP_REASON, reference_root
     root = reference_root()
     if root is None:
-        pytest.skip("set REFERENCE_FMUS to the Reference FMUs' folder (.ci/run does)")
+        pytest.skip(SKIP_REASON)
     folder = tmp_path / "system"
     folder.mkdir()
     shutil.copy(root / "fmi1" / "cs" / "Dahlquist.fmu", folder / "D1.fmu")
@@ -80,23 +73,15 @@ to = "g.Float64_continuous_input"
 
 
 def _ours(source: Path, out: Path) -> np.ndarray:
-    assert main(["run", str(source), "--out", str(out)]) == 0
-    with open(out / "results.csv", newline="") as fh:
-        rows = list(csv.reader(fh))
-    column = {name: i for i, name in enumerate(rows[0])}
-    return np.array([[float(r[0])] + [float(r[column[n]]) for n in SIGNALS] for r in rows[1:]])
+    return our_run(source, out, SIGNALS)[0]
 
 
 def test_fmi1_fmus_in_an_osp_structure_run_as_in_libcosim(reference, tmp_path):
     """libcosim (FMI Library) runs the same file to the same values, every step; the run is Jacobi there and
     here: each FMU's input is its source's output one step before."""
-    pytest.importorskip("libcosimpy")
     structure = _osp(reference)
     steps = round(STOP / H)
-    theirs = subprocess.run([sys.executable, str(LIBCOSIM), str(structure), str(steps), *SIGNALS],
-                            capture_output=True, text=True, timeout=600)
-    assert theirs.returncode == 0, theirs.stderr[-3000:]
-    lc = np.array(json.loads([s for s in theirs.stdout.splitlines() if s.startswith("RESULT ")][-1][7:])["series"])
+    lc = np.array(libcosim_run(structure, steps, SIGNALS)["series"])
     here = _ours(structure, tmp_path / "osp")
     assert len(here) == steps + 1 and lc.shape == (steps, 3)
     assert np.max(np.abs(here[1:, 1:] - lc)) <= 1e-9

@@ -255,9 +255,10 @@ def test_the_scheme_given_reaches_the_validation_run(logs, fmu_dir):
     from orchestrator.tools.identify.run import prepare_validation
 
     tmp, clean = logs
-    for given, expected in ((None, "gauss_seidel"), ("jacobi", "jacobi")):
-        problem = prepare_fit(clean, _star(tmp, "schemes"), estimate={"payload": (0.0, 1.0)}, fmu_dir=fmu_dir,
-                              scheme=given)
+    path = _star(tmp, "schemes")
+    path.write_text(path.read_text().replace("[master]\n", '[master]\nscheme = "jacobi"\n', 1))
+    for given, expected in ((None, "jacobi"), ("gauss_seidel", "gauss_seidel"), ("jacobi", "jacobi")):
+        problem = prepare_fit(clean, path, estimate={"payload": (0.0, 1.0)}, fmu_dir=fmu_dir, scheme=given)
         validation = prepare_validation(problem, clean, None, fmu_dir=fmu_dir, scheme=given)
         assert problem.scenario.scheme == validation.scenario.scheme == expected
         assert validation.document["master"]["scheme"] == expected

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from osp_runs import ECCO, ecco_configuration
 
 from components.planner import PlannerSettings
 from orchestrator.cli import main
@@ -109,12 +110,7 @@ def test_the_star_as_an_osp_structure_runs_here_as_in_libcosim(fmu_paths, tmp_pa
     ({"algorithm": "ecco"}, r"line \d+: <Algorithm> ecco: the ecco algorithm needs its <EccoConfiguration>"),
     ({"algorithm": "ECCO", "top": "<EccoConfiguration><SafetyFactor>0.9</SafetyFactor></EccoConfiguration>"},
      r"<EccoConfiguration>: StepSize, MinimumStepSize, .*AbsoluteTolerance missing"),
-    ({"algorithm": "ecco", "top": "<EccoConfiguration>" + "".join(
-        f"<{k}>{v}</{k}>" for k, v in (("SafetyFactor", 0.8), ("StepSize", 1e-3), ("MinimumStepSize", 1e-10),
-                                       ("MaximumStepSize", 0.05), ("MinimumChangeRate", 0.2),
-                                       ("MaximumChangeRate", 1.5), ("ProportionalGain", 0.2), ("IntegralGain", 0.15),
-                                       ("RelativeTolerance", 1e-4), ("AbsoluteTolerance", 1e-4)))
-        + "</EccoConfiguration>"},
+    ({"algorithm": "ecco", "top": ecco_configuration(dict(ECCO, MinimumStepSize=1e-10))},
      r"<EccoConfiguration>: ecco min_step_size = 1e-10 s must be at least 1e-9 s"),
     ({"algorithm": "variableStep"}, r"<Algorithm> 'variableStep': an algorithm delta-cosim does not know"),
     ({"connections": '<VariableGroupConnection><VariableGroup simulator="plant" name="angles"/>'
@@ -198,7 +194,7 @@ def test_a_step_size_off_the_base_step_is_rounded_down_as_libcosim_does_and_said
     assert "is not a whole multiple" not in runs["whole"][1] + runs["one"][1]
 
 
-@pytest.mark.parametrize("written, value", [("1", 1), ("true", 1), ("0", 0)])
+@pytest.mark.parametrize("written, value", [("1", 1), ("true", 1), ("0", 0), ("false", 0)])
 def test_a_boolean_initial_value_is_read_as_libcosim_reads_it(test_fmu, tmp_path, written, value):
     """xs:boolean, as libcosim's parser takes it: "1" and "true" alike (and "0", "false"). The Signals FMU's
     flag_out shows the flag it was given, on every row."""

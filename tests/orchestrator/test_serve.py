@@ -135,7 +135,7 @@ def test_a_failing_runs_error_reaches_the_pages_state_with_the_rows_up_to_it(tmp
     assert "failed" in page.status.text and "theta[2]" in page.status.text
     assert {"results.csv", "error.txt"} <= set(run.files)
     assert "results.csv" in page.links.text
-    assert not run.folder.relative_to(tmp_path / "out" / "serve").is_absolute()
+    assert run.folder.parent == (tmp_path / "out" / "serve").resolve()
 
 
 def test_ctrl_c_with_no_run_leaves_no_process(tmp_path, fmu_paths):

@@ -140,7 +140,7 @@ def test_run_pause_resume_a_kp_change_and_the_metrics_of_the_run_folder(session,
 def test_the_page_asked_nothing_of_any_host_but_127_0_0_1(session):
     _, _, requests = session
     assert requests
-    outside = [url for url in requests if not url.startswith(f"http://127.0.0.1:")]
+    outside = [url for url in requests if not url.startswith("http://127.0.0.1:")]
     assert not outside, outside
 
 

@@ -1,6 +1,8 @@
 """[[connections]] from = [a, b, ...]: an input fed by the sum of several outputs, a vector element by element,
 through the real master on real FMUs (tests/fmus/vector_echo.py); an input element fed by two connections is
 refused, whether they name it as ``u`` or as ``u[1]``."""
+import re
+
 import pytest
 
 from orchestrator.cosim.master import run
@@ -32,7 +34,14 @@ def test_a_sum_of_scalars_feeds_one_element(echo):
     assert set(result.column("s.y[1]")) == {12.0} and set(result.column("s.y[2]")) == {0.0}
 
 
-@pytest.mark.parametrize("second", [{"from": "c.y[1]", "to": "s.u[1]"}, {"from": ["a.y[1]", "c.y[2]"], "to": "s.u[2]"}])
-def test_an_element_fed_by_two_connections_is_refused_naming_both(echo, second):
-    with pytest.raises(ScenarioError, match=r"s\.u\[\d\] is fed twice, by a\.y\[\d\] and by "):
-        run(_scenario(echo, [{"from": "a.y", "to": "s.u"}, second]), {})
+@pytest.mark.parametrize("connections, said", [
+    ([{"from": "a.y", "to": "s.u"}, {"from": "c.y[1]", "to": "s.u[1]"}],
+     "s.u[1] is fed twice, by a.y[1] and by c.y[1]"),
+    ([{"from": "c.y[1]", "to": "s.u[1]"}, {"from": "a.y", "to": "s.u"}],
+     "s.u[1] is fed twice, by c.y[1] and by a.y[1]"),
+    ([{"from": "a.y", "to": "s.u"}, {"from": ["a.y[1]", "c.y[2]"], "to": "s.u[2]"}],
+     "s.u[2] is fed twice, by a.y[2] and by a.y[1]+c.y[2]"),
+])
+def test_an_element_fed_by_two_connections_is_refused_naming_both(echo, connections, said):
+    with pytest.raises(ScenarioError, match=re.escape(said)):
+        run(_scenario(echo, connections), {})

@@ -375,8 +375,10 @@ def test_the_scheme_given_reaches_every_trial_run(tmp_path, fmu_dir):
     from orchestrator.tools.tune.problem import prepare_study
     from orchestrator.tools.tune.trial import trial_runs
 
-    for given, expected in ((None, "gauss_seidel"), ("jacobi", "jacobi")):
-        problem = prepare_study(_scenario(tmp_path, "scheme"), trials=1, stop_time=0.1, fmu_dir=fmu_dir, scheme=given)
+    path = _scenario(tmp_path, "scheme")
+    path.write_text(path.read_text().replace("[master]\n", '[master]\nscheme = "jacobi"\n', 1))
+    for given, expected in ((None, "jacobi"), ("gauss_seidel", "gauss_seidel"), ("jacobi", "jacobi")):
+        problem = prepare_study(path, trials=1, stop_time=0.1, fmu_dir=fmu_dir, scheme=given)
         assert problem.scenario.scheme == expected
         runs = trial_runs(problem.shipped, "controller", problem.baseline_values(), ("gain",), problem.stop_time)
         assert [parse_scenario(r["document"]).scheme for r in runs] == [expected] * len(runs)

@@ -36,7 +36,7 @@ def cmd_serve(args) -> None:
     from ...common.errors import ScenarioError
     from .gate import new_token
     from .runs import Runs
-    from .server import make_server
+    from .server import WILDCARDS, make_server, url_host
 
     _needs_bokeh()
     if not 0 <= args.port <= 65535:
@@ -52,7 +52,7 @@ def cmd_serve(args) -> None:
     if args.host not in LOCAL:
         print(f"delta-cosim: warning: serving on {args.host}, not only this machine: anyone who reaches it with "
               f"the token can run and download what is under {root}", file=sys.stderr, flush=True)
-    shown = "127.0.0.1" if args.host in ("0.0.0.0", "::", "") else f"[{args.host}]" if ":" in args.host else args.host
+    shown = "127.0.0.1" if args.host in WILDCARDS else url_host(args.host)
     url = f"http://{shown}:{port}/?token={token}"
     print(url, flush=True)
     print(f"delta-cosim: serving {root} (Ctrl-C stops)", file=sys.stderr, flush=True)

@@ -17,7 +17,7 @@ small messages (a chunk of the star is about 11 kB) that the server takes as the
 
 
 class Feed:
-    """Sends ``("start", names, steps, fmu_steps)``, then ``("rows", times, rows)`` per chunk (numpy arrays, s
+    """Sends ``("start", names)``, then ``("rows", times, rows)`` per chunk (numpy arrays, s
     and the outputs' own units) down ``conn``."""
 
     def __init__(self, conn, max_rows: int = MAX_ROWS):
@@ -27,7 +27,7 @@ class Feed:
     def start(self, names, steps, fmu_steps=None):
         self.stride, self.steps = max(1, -(-(steps + 1) // self.max_rows)), int(steps)
         try:
-            self.conn.send(("start", list(names), int(steps), dict(fmu_steps or {})))
+            self.conn.send(("start", list(names)))
         except OSError:
             self.conn = None
 

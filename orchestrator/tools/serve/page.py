@@ -324,7 +324,7 @@ class Page:
         self.signals_plot.renderers = []
         for i, n in enumerate(names):
             self.signals_plot.line("t", n, source=self.signals_source, legend_label=n,
-                                   color=("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")[i % 6])
+                                   color=robot_view.PALETTE[i % len(robot_view.PALETTE)])
 
     def _finish(self, run):
         if run.metrics is not None and not self.metrics.text:
@@ -346,7 +346,7 @@ class Page:
             rows = run.trace.rows
             error = np.max(np.abs(rows[:, cols["reference"]] - rows[:, cols["measured"]]), axis=1) * 1e3
             mode = run.request.get("mode") or ""
-            colour = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd")[len(self._overlaid) % 5]
+            colour = robot_view.PALETTE[len(self._overlaid) % len(robot_view.PALETTE)]
             self.overlay.line(run.trace.time, error, color=colour,
                               legend_label=f"{run.number}-{run.label}{' ' + mode if mode else ''}")
             self._overlaid.add(run.number)

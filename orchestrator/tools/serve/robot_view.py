@@ -10,7 +10,9 @@ import numpy as np
 
 AZIMUTH, ELEVATION = math.radians(30.0), math.radians(25.0)
 """The 3-D view's direction: turned 30 degrees about z, looking 25 degrees down."""
-COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c")
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
+"""The page's line colours, in turn (matplotlib's first six)."""
+COLOURS = PALETTE[:3]
 """Joints 1, 2, 3."""
 
 

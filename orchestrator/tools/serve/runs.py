@@ -27,8 +27,7 @@ class Run:
     request: dict
     state: str = "starting"          #: starting, running, paused, done, stopped or failed
     time: float = None               #: the last row's time, s
-    start: float = 0.0               #: the scenario's start and stop times, s
-    stop: float = None
+    stop: float = None               #: the scenario's stop time, s
     spec: dict = field(default_factory=dict)     #: the scenario's [metrics] (which signals are the robot's)
     trace: Trace = None
     gains_instance: str = None
@@ -116,7 +115,7 @@ class Runs:
             return False
         try:
             self._conn.send(message)
-        except (BrokenPipeError, OSError):
+        except OSError:             # BrokenPipeError among them
             return False
         return True
 
@@ -145,7 +144,7 @@ class Runs:
     def _take(self, run: Run, message) -> None:
         kind = message[0]
         if kind == "scenario":
-            run.spec, _, run.start, run.stop = message[1:]
+            run.spec, run.stop = message[1:]
         elif kind == "gains":
             run.gains_instance, run.gains = message[1], dict(message[2])
         elif kind == "start":
@@ -203,20 +202,24 @@ class Runs:
             while process.is_alive() and time.monotonic() < deadline:
                 self.poll()                  # the run's last rows and word: it never blocks on a full pipe
                 process.join(timeout=0.05)
-        if process is not None and process.is_alive():
-            process.terminate()
-            process.join(timeout=5)
-        if process is not None and process.is_alive():
-            process.kill()
-            process.join()
+        if process is not None:
+            _gone(process, 0.0)
         self.poll()
         self._close()
         for ended in self._ending:
-            ended.join(timeout=10)
-            if ended.is_alive():
-                ended.kill()
-                ended.join()
+            _gone(ended, 10.0)
         self._ending = []
+
+
+def _gone(process, grace: float) -> None:
+    """``process`` left within ``grace`` s, else made to leave: SIGTERM (5 s more), then SIGKILL."""
+    process.join(timeout=grace)
+    if process.is_alive():
+        process.terminate()
+        process.join(timeout=5)
+    if process.is_alive():
+        process.kill()
+        process.join()
 
 
 def _end(conn, process) -> None:
@@ -225,11 +228,5 @@ def _end(conn, process) -> None:
         conn.send(None)
     except OSError:
         pass
-    process.join(timeout=10)
-    if process.is_alive():
-        process.terminate()
-        process.join(timeout=5)
-    if process.is_alive():
-        process.kill()
-        process.join()
+    _gone(process, 10.0)
     conn.close()

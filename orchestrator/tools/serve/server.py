@@ -69,6 +69,15 @@ def _token_cookie(token: str, cookie: str):
     return TokenCookie
 
 
+WILDCARDS = ("0.0.0.0", "::", "")
+"""The hosts that mean every address of the machine."""
+
+
+def url_host(host: str) -> str:
+    """``host`` as a URL writes it: an IPv6 address in brackets."""
+    return f"[{host}]" if ":" in host else host
+
+
 def make_server(root: Path, runs, token: str, host: str = "127.0.0.1", port: int = 8050):
     """(the Bokeh server, listening on ``host``:``port`` (0: any free port), the port): the page
     (:class:`~.page.Page`) at /, the run folders' files at /files/, every request needing ``token``."""
@@ -100,15 +109,13 @@ def make_server(root: Path, runs, token: str, host: str = "127.0.0.1", port: int
     def page(doc):
         view = Page(runs, root)
         doc.title = "delta-cosim serve"
-        for part in (view.layout if isinstance(view.layout, list) else [view.layout]):
-            doc.add_root(part)
+        doc.add_root(view.layout)
         doc.add_periodic_callback(view.refresh, REFRESH_MS)
         ended = lambda: doc.add_next_tick_callback(view.refresh)   # noqa: E731  (a run's end shows at once)
         runs.listeners.append(ended)
         doc.on_session_destroyed(lambda context: runs.listeners.remove(ended))
 
-    wildcard = host in ("0.0.0.0", "::", "")
-    named = f"[{host}]" if ":" in host else host
+    wildcard, named = host in WILDCARDS, url_host(host)
     origins = ["*"] if wildcard else [f"{named}:{port}", f"127.0.0.1:{port}", f"localhost:{port}"]
     # the token stays out of the session token Bokeh embeds in the page (it copies cookies and headers there)
     app = Guarded({"/": Application(FunctionHandler(page))}, extra_websocket_origins=origins,

@@ -85,8 +85,8 @@ class Steering:
                 waiting = True
             if waiting:
                 self._read_all()
-        if self.pacer is not None and self.pacer.start is not None:
-            self.pacer.start += time.perf_counter() - began
+        if self.pacer is not None:
+            self.pacer.postpone(time.perf_counter() - began)
         if not self.paused:
             self._holding = False
             self._send(("resumed", t))

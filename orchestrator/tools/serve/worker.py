@@ -2,7 +2,7 @@
 makes it (:func:`~orchestrator.tools.run_folder.run_into_folder`: results.csv, metrics.json, the PNGs), fed
 out to the page (:mod:`.feed`) and steered from it (:mod:`.steering`).
 
-Everything the run says goes up the pipe: ``("scenario", metrics spec, step, start, stop)`` (s), ``("gains",
+Everything the run says goes up the pipe: ``("scenario", metrics spec, stop time s)``, ``("gains",
 instance, {name: value})`` for a controller with tunable
 gains, the feed's rows, the steering's pauses and events, then one of ``("done", metrics, summary, files)``,
 ``("stopped", message, files)`` or ``("failed", line, files)``, ``line`` the one line the command line would print.
@@ -134,8 +134,7 @@ def _run(request, conn, folder, plotter):
                      plant_interface=None, stop_time=request.get("stop_time"), interface=None, step_size=None,
                      tolerance=None, input=None)
     scenario = scenario_from_args(args, request.get("mode"))
-    stop = scenario.start_time + scenario.steps * scenario.step_size
-    conn.send(("scenario", dict(scenario.metrics), scenario.step_size, scenario.start_time, stop))   # (fails:
+    conn.send(("scenario", dict(scenario.metrics), scenario.stop_time))   # (fails:
     # the server is gone, and so is the run)
     paths = built_fmus(request["fmu_dir"], scenario)
     instance, gains = tunable_gains(scenario, paths)
